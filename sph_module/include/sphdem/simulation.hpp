@@ -1,0 +1,89 @@
+// One liquid simulation: the ordered step, read top to bottom in Simulation::compute_rates():
+// neighbours -> density (liquid, then external terms) -> equation of state -> boundary particles ->
+// pair forces -> walls -> external accelerations -> body force -> time-step bounds.
+// Time integration is kick-drift-kick leapfrog (velocity Verlet), symplectic for the conservative part.
+#pragma once
+#include <array>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sphdem/domain.hpp"
+#include "sphdem/external_term.hpp"
+#include "sphdem/fluid_model.hpp"
+#include "sphdem/neighbour_list.hpp"
+#include "sphdem/particle_arrays.hpp"
+#include "sphdem/stability_check.hpp"
+#include "sphdem/time_step_control.hpp"
+#include "sphdem/wall_contact.hpp"
+#include "sphdem/wall_primitives.hpp"
+
+namespace sphdem {
+
+struct SimulationConfig {
+  FluidModel fluid;
+  Domain domain;
+  std::array<double, 3> gravity{0, 0, 0};     // [m/s^2], counted in the potential energy
+  std::array<double, 3> body_force{0, 0, 0};  // extra body force per unit mass [m/s^2]
+  std::vector<WallPrimitive> walls;
+  WallContactLaw wall_contact;
+  TimeStepSettings time;
+  StabilityLimits limits;
+  double neighbour_skin = -1.0;  // [m]; < 0 means 0.1 x support radius
+};
+
+struct Diagnostics {
+  double time, dt, kinetic_energy, potential_energy, max_speed, max_density_error,
+      mean_density_error, neighbours_per_particle;
+  std::array<double, 3> momentum;
+  std::string dt_bound;  // which bound sets the step
+};
+
+class Simulation {
+ public:
+  Simulation(ParticleArrays particles, SimulationConfig config);
+
+  // Advances until time >= end_time or max_steps steps were taken; returns steps taken. On an
+  // instability the last good state is restored and InstabilityError is thrown.
+  long advance(double end_time, long max_steps);
+  void step();
+
+  void add_external_term(std::shared_ptr<ExternalTerm> term);
+  Diagnostics diagnostics() const;
+
+  ParticleArrays& particles() { return particles_; }
+  const SimulationConfig& config() const { return config_; }
+  double time() const { return time_; }
+  long step_count() const { return steps_; }
+  double dt() const { return dt_; }
+  const TimeStepBounds& bounds() const { return bounds_; }
+  const NeighbourList& neighbours() const { return neighbours_; }
+  // The largest step the current state allows with courant_max, and the bound that sets it.
+  double stable_limit(std::string* which = nullptr) const;
+  // Accumulated wall time per stage of the step [s], for benchmarks ("where the time goes").
+  const std::map<std::string, double>& stage_seconds() const { return stage_seconds_; }
+
+ private:
+  void validate() const;
+  void compute_rates();
+  double choose_dt() const;
+  void save_state();
+  void restore_state();
+
+  ParticleArrays particles_;
+  SimulationConfig config_;
+  NeighbourList neighbours_;
+  std::vector<std::shared_ptr<ExternalTerm>> external_terms_;
+  std::vector<double> pair_gradient_;    // (dW/dr)/r per neighbour-list entry, this step
+  std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
+  TimeStepBounds bounds_;
+  double time_ = 0.0, dt_ = 0.0;
+  long steps_ = 0;
+  std::map<std::string, double> stage_seconds_;
+  // Last good state, restored when a step breaks an invariant.
+  std::vector<double> saved_x_, saved_v_, saved_a_, saved_rho_, saved_p_;
+  double saved_time_ = 0.0, saved_dt_ = 0.0;
+};
+
+}  // namespace sphdem

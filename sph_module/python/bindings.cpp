@@ -1,0 +1,187 @@
+// Thin pybind11 binding: configuration structs, the Simulation, and zero-copy numpy views of the
+// particle arrays. No physics here.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/eigen.h>
+
+#include "sphdem/cubic_spline_kernel.hpp"
+#include "sphdem/errors.hpp"
+#include "sphdem/simulation.hpp"
+
+namespace py = pybind11;
+using namespace sphdem;
+
+namespace {
+
+// A numpy view of a std::vector owned by the Simulation; `owner` keeps the Simulation alive.
+template <class T>
+py::array view(std::vector<T>& data, std::size_t rows, std::size_t cols, py::handle owner) {
+  if (cols == 1) return py::array_t<T>({rows}, {sizeof(T)}, data.data(), owner);
+  return py::array_t<T>({rows, cols}, {cols * sizeof(T), sizeof(T)}, data.data(), owner);
+}
+
+template <class T>
+std::vector<T> flat(const py::array_t<T, py::array::c_style | py::array::forcecast>& a, std::size_t expected,
+                    const char* name) {
+  if (std::size_t(a.size()) != expected)
+    throw ParameterError(std::string("array '") + name + "' has " + std::to_string(a.size()) +
+                         " entries, expected " + std::to_string(expected));
+  return std::vector<T>(a.data(), a.data() + a.size());
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "sphdem C++ SPH engine (weakly compressible SPH, Zhu, Wu & Yin 2021)";
+  static py::exception<ParameterError> parameter_error(m, "ParameterError", PyExc_ValueError);
+  static py::exception<InstabilityError> instability_error(m, "InstabilityError", PyExc_RuntimeError);
+
+  m.def("kernel_value", [](double r, double h) { return CubicSplineKernel(h).value(r); }, py::arg("r"), py::arg("h"),
+        "Cubic spline W(r, h) of eq 2 [1/m^3]");
+  m.def("kernel_derivative", [](double r, double h) { return CubicSplineKernel(h).derivative(r); },
+        py::arg("r"), py::arg("h"), "dW/dr [1/m^4]");
+
+  py::class_<FluidModel>(m, "FluidModel")
+      .def(py::init<>())
+      .def_readwrite("rest_density", &FluidModel::rest_density, "rho0 [kg/m^3]")
+      .def_readwrite("sound_speed", &FluidModel::sound_speed, "c0 [m/s]")
+      .def_readwrite("kinematic_viscosity", &FluidModel::kinematic_viscosity, "nu [m^2/s]")
+      .def_readwrite("smoothing_length", &FluidModel::smoothing_length, "h [m]")
+      .def_readwrite("artificial_viscosity", &FluidModel::artificial_viscosity, "Monaghan alpha [-]")
+      .def_readwrite("clamp_negative_pressure", &FluidModel::clamp_negative_pressure);
+
+  py::class_<Domain>(m, "Domain")
+      .def(py::init<>())
+      .def_readwrite("lo", &Domain::lo)
+      .def_readwrite("hi", &Domain::hi)
+      .def_readwrite("periodic", &Domain::periodic);
+
+  py::class_<WallPrimitive> wall(m, "WallPrimitive");
+  py::enum_<WallPrimitive::Shape>(wall, "Shape")
+      .value("plane", WallPrimitive::Shape::plane)
+      .value("cylinder_inside", WallPrimitive::Shape::cylinder_inside);
+  wall.def(py::init<>())
+      .def_readwrite("shape", &WallPrimitive::shape)
+      .def_readwrite("point", &WallPrimitive::point)
+      .def_readwrite("normal", &WallPrimitive::normal)
+      .def_readwrite("radius", &WallPrimitive::radius)
+      .def_readwrite("velocity", &WallPrimitive::velocity)
+      .def_readwrite("name", &WallPrimitive::name)
+      .def("signed_distance", [](const WallPrimitive& w, const Eigen::Vector3d& x) {
+        Eigen::Vector3d n;
+        return w.signed_distance(x, n);
+      });
+
+  py::class_<WallContactLaw>(m, "WallContactLaw")
+      .def(py::init<>())
+      .def_readwrite("stiffness", &WallContactLaw::stiffness, "k_n [N/m]")
+      .def_readwrite("damping", &WallContactLaw::damping, "c_n [N s/m]")
+      .def_readwrite("contact_radius", &WallContactLaw::contact_radius, "[m]");
+
+  py::class_<TimeStepSettings>(m, "TimeStepSettings")
+      .def(py::init<>())
+      .def_readwrite("courant", &TimeStepSettings::courant)
+      .def_readwrite("courant_max", &TimeStepSettings::courant_max)
+      .def_readwrite("viscous_factor", &TimeStepSettings::viscous_factor)
+      .def_readwrite("fixed_dt", &TimeStepSettings::fixed_dt, "[s], 0 = automatic")
+      .def_readwrite("max_dt", &TimeStepSettings::max_dt, "[s]");
+
+  py::class_<StabilityLimits>(m, "StabilityLimits")
+      .def(py::init<>())
+      .def_readwrite("max_density_ratio", &StabilityLimits::max_density_ratio)
+      .def_readwrite("max_mach", &StabilityLimits::max_mach);
+
+  py::class_<SimulationConfig>(m, "SimulationConfig")
+      .def(py::init<>())
+      .def_readwrite("fluid", &SimulationConfig::fluid)
+      .def_readwrite("domain", &SimulationConfig::domain)
+      .def_readwrite("gravity", &SimulationConfig::gravity, "[m/s^2]")
+      .def_readwrite("body_force", &SimulationConfig::body_force, "per unit mass [m/s^2]")
+      .def_readwrite("walls", &SimulationConfig::walls)
+      .def_readwrite("wall_contact", &SimulationConfig::wall_contact)
+      .def_readwrite("time", &SimulationConfig::time)
+      .def_readwrite("limits", &SimulationConfig::limits)
+      .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = 0.1 x support");
+
+  py::class_<Simulation>(m, "Simulation")
+      .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,
+                       py::array_t<double, py::array::c_style | py::array::forcecast> velocity,
+                       py::array_t<double, py::array::c_style | py::array::forcecast> mass,
+                       py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> kind,
+                       py::array_t<std::int64_t, py::array::c_style | py::array::forcecast> ids,
+                       SimulationConfig config) {
+             const std::size_t n = std::size_t(mass.size());
+             ParticleArrays p(n);
+             p.position = flat(position, 3 * n, "position");
+             p.velocity = flat(velocity, 3 * n, "velocity");
+             p.mass = flat(mass, n, "mass");
+             p.kind = flat(kind, n, "kind");
+             p.id = flat(ids, n, "id");
+             py::gil_scoped_release release;
+             return new Simulation(std::move(p), std::move(config));
+           }),
+           py::arg("position"), py::arg("velocity"), py::arg("mass"), py::arg("kind"), py::arg("id"),
+           py::arg("config"))
+      .def("advance", &Simulation::advance, py::arg("end_time"), py::arg("max_steps"),
+           py::call_guard<py::gil_scoped_release>(),
+           "Advance to end_time [s] or max_steps steps; returns steps taken")
+      .def("step", &Simulation::step, py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("time", &Simulation::time)
+      .def_property_readonly("dt", &Simulation::dt)
+      .def_property_readonly("step_count", &Simulation::step_count)
+      .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds(); })
+      .def("stage_seconds", &Simulation::stage_seconds, "accumulated wall time per step stage [s]")
+      .def("stable_limit", [](const Simulation& s) {
+        std::string which;
+        const double dt = s.stable_limit(&which);
+        return py::make_tuple(dt, which);
+      })
+      .def("diagnostics", [](const Simulation& s) {
+        const Diagnostics d = s.diagnostics();
+        py::dict out;
+        out["time"] = d.time;
+        out["dt"] = d.dt;
+        out["kinetic_energy"] = d.kinetic_energy;
+        out["potential_energy"] = d.potential_energy;
+        out["max_speed"] = d.max_speed;
+        out["max_density_error"] = d.max_density_error;
+        out["mean_density_error"] = d.mean_density_error;
+        out["neighbours_per_particle"] = d.neighbours_per_particle;
+        out["momentum"] = d.momentum;
+        out["dt_bound"] = d.dt_bound;
+        return out;
+      })
+      .def_property_readonly("position", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.position, p.count, 3, self);
+      })
+      .def_property_readonly("velocity", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.velocity, p.count, 3, self);
+      })
+      .def_property_readonly("acceleration", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.acceleration, p.count, 3, self);
+      })
+      .def_property_readonly("density", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.density, p.count, 1, self);
+      })
+      .def_property_readonly("pressure", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.pressure, p.count, 1, self);
+      })
+      .def_property_readonly("mass", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.mass, p.count, 1, self);
+      })
+      .def_property_readonly("kind", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.kind, p.count, 1, self);
+      })
+      .def_property_readonly("id", [](py::object self) {
+        auto& p = self.cast<Simulation&>().particles();
+        return view(p.id, p.count, 1, self);
+      });
+}

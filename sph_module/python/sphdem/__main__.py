@@ -1,0 +1,5 @@
+import sys
+
+from sphdem.cli import main
+
+sys.exit(main())

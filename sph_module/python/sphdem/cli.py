@@ -1,0 +1,56 @@
+"""Command line: python3 -m sphdem run SCENE.json [--set key=value ...] [--out FILE.h5]."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sphdem import _core, scene as scene_mod
+from sphdem.run import run_scene
+
+REPO = Path(__file__).resolve().parents[3]
+DEMO_SCENE = REPO / "studies" / "dam_break" / "scene.json"
+
+
+def _overrides(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise SystemExit(f"--set expects key=value, got {pair!r}")
+        key, text = pair.split("=", 1)
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="sphdem", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scene file")
+    r.add_argument("scene", type=Path)
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key, e.g. --set liquid.particle_spacing=0.005")
+    r.add_argument("--out", type=Path, help="HDF5 output path")
+    r.add_argument("--quiet", action="store_true")
+    d = sub.add_parser("demo", help="the default experiment at its small default size")
+    d.add_argument("--out", type=Path, default=Path("out/demo.h5"))
+    c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
+    c.add_argument("scene", type=Path)
+    args = ap.parse_args(argv)
+
+    try:
+        if args.command == "check":
+            print(json.dumps(scene_mod.load(args.scene), indent=2))
+            return 0
+        if args.command == "demo":
+            from sphdem.studies_dam_break import run_and_report
+            return run_and_report(DEMO_SCENE, args.out)
+        scene = scene_mod.load(args.scene, _overrides(args.set))
+        result = run_scene(scene, args.out, quiet=args.quiet)
+    except _core.ParameterError as err:
+        print(f"sphdem: error: {err}", file=sys.stderr)
+        return 2
+    return 0 if result["status"] == "completed" else 3

@@ -1,0 +1,94 @@
+"""HDF5 results, one file per run. Layout (all SI):
+
+/                       attrs: sphdem_version, scene (JSON text), status ('running'|'completed'|'unstable'),
+                               message, wall_time_s, steps
+/parameters             attrs: particle_spacing, smoothing_length, particle_mass, n_liquid, n_boundary, ...
+/series/<name>          1-D time series, one entry per sample: time, dt, kinetic_energy, potential_energy,
+                        max_speed, max_density_error, mean_density_error, neighbours_per_particle;
+                        momentum is (samples, 3)
+/boundary/position      (n_boundary, 3) dummy wall particles at t = 0
+/snapshots/NNNNNN       liquid particles at one time: attrs time, step; datasets id, position, velocity,
+                        density, pressure
+/last_good              present only after an instability: the state restored before the failing step
+"""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+
+import sphdem
+
+SERIES = ("time", "dt", "kinetic_energy", "potential_energy", "max_speed", "max_density_error",
+          "mean_density_error", "neighbours_per_particle")
+
+
+class ResultFile:
+    def __init__(self, path, scene: dict, particles: dict, sim):
+        self.path = str(path)
+        self.f = h5py.File(self.path, "w")
+        self.f.attrs["sphdem_version"] = sphdem.__version__
+        self.f.attrs["scene"] = json.dumps(scene, indent=1)
+        self.f.attrs["status"] = "running"
+        self.f.attrs["message"] = ""
+        fluid = particles["kind"] == 0
+        p = self.f.create_group("parameters")
+        p.attrs["particle_spacing"] = scene["liquid"]["particle_spacing"]
+        p.attrs["smoothing_length"] = particles["smoothing_length"]
+        p.attrs["particle_mass"] = float(particles["mass"][0])
+        p.attrs["n_liquid"] = int(fluid.sum())
+        p.attrs["n_boundary"] = int((~fluid).sum())
+        for key in ("rest_density", "sound_speed", "kinematic_viscosity"):
+            p.attrs[key] = scene["liquid"][key]
+        self.f.create_dataset("boundary/position", data=particles["position"][~fluid])
+        g = self.f.create_group("series")
+        for name in SERIES:
+            g.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
+        g.create_dataset("momentum", shape=(0, 3), maxshape=(None, 3), dtype="f8", chunks=(1024, 3))
+        self.f.create_group("snapshots")
+        self.n_snapshots = 0
+
+    def sample(self, diag: dict) -> None:
+        g = self.f["series"]
+        n = g["time"].shape[0]
+        for name in SERIES:
+            g[name].resize((n + 1,))
+            g[name][n] = diag[name]
+        g["momentum"].resize((n + 1, 3))
+        g["momentum"][n] = diag["momentum"]
+
+    def _write_state(self, group, sim) -> None:
+        fluid = np.asarray(sim.kind) == 0
+        group.attrs["time"] = sim.time
+        group.attrs["step"] = sim.step_count
+        for name in ("id", "position", "velocity", "density", "pressure"):
+            group.create_dataset(name, data=np.asarray(getattr(sim, name))[fluid])
+
+    def snapshot(self, sim) -> None:
+        self._write_state(self.f["snapshots"].create_group(f"{self.n_snapshots:06d}"), sim)
+        self.n_snapshots += 1
+        self.f.flush()
+
+    def finish(self, status: str, message: str, wall_time: float, steps: int, sim=None) -> None:
+        if status == "unstable" and sim is not None:
+            self._write_state(self.f.create_group("last_good"), sim)
+        self.f.attrs["status"] = status
+        self.f.attrs["message"] = message
+        self.f.attrs["wall_time_s"] = wall_time
+        self.f.attrs["steps"] = steps
+        self.f.close()
+
+
+def read_series(path) -> dict:
+    with h5py.File(path, "r") as f:
+        return {k: f["series"][k][()] for k in f["series"]}
+
+
+def read_snapshots(path) -> list[dict]:
+    with h5py.File(path, "r") as f:
+        out = []
+        for key in sorted(f["snapshots"]):
+            g = f["snapshots"][key]
+            out.append({"time": float(g.attrs["time"]), **{k: g[k][()] for k in g}})
+        return out

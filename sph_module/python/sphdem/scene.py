@@ -1,0 +1,271 @@
+"""Scene description: one JSON file holds the liquid, the walls, the domain and the run parameters.
+
+Every key is checked against the schema below: unknown keys, wrong types and out-of-range values
+raise :class:`SceneError` naming the key path. All quantities are SI; units are in the key's
+description. Viscosity is always *kinematic* (m^2/s); the dynamic viscosity is rho0 * nu (Pa s).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+
+from sphdem._core import ParameterError
+
+
+class SceneError(ParameterError):
+    """A scene file that cannot be run: the message names the key and the rule it broke."""
+
+
+# Schema: key -> (default, description). A dict value is a nested section; REQUIRED marks a key
+# without default. Lists of regions/walls are validated by their own functions.
+REQUIRED = object()
+
+SCHEMA = {
+    "name": ("scene", "label used in output files"),
+    "description": ("", "free text"),
+    "liquid": {
+        "rest_density": (1000.0, "rho0 [kg/m^3]"),
+        "sound_speed": (REQUIRED, "numerical speed of sound c0 [m/s]; >= 10 x fastest flow speed"),
+        "kinematic_viscosity": (REQUIRED, "nu [m^2/s] (dynamic viscosity = rho0 nu)"),
+        "particle_spacing": (REQUIRED, "initial lattice spacing dx [m]"),
+        "smoothing_length_factor": (1.3, "h = factor x dx; kernel support is 2h"),
+        "artificial_viscosity": (0.0, "Monaghan alpha [-]; 0 = off"),
+        "clamp_negative_pressure": (True, "no tension at free surfaces"),
+        "initial_velocity": ([0.0, 0.0, 0.0], "[m/s]"),
+        "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
+    },
+    "walls": ([], "list of {'name', 'plane': {point, normal}} or {'name', 'cylinder': {center, axis, radius}}"),
+    "wall_model": {
+        "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
+        "layers": (3, "dummy particle layers behind each wall (>= 2h/dx)"),
+        "stiffness": (None, "spring-dashpot k_n [N/m]; default 0.5 rho0 c0^2 dx (<= 1 % overlap)"),
+        "restitution": (0.5, "spring-dashpot coefficient of restitution e_n (eq 11)"),
+        "contact_radius": (None, "spring-dashpot contact radius [m]; default dx/2"),
+    },
+    "domain": {
+        "lo": (REQUIRED, "lower corner of the region the liquid may occupy [m]"),
+        "hi": (REQUIRED, "upper corner [m]"),
+        "periodic": ([False, False, False], "periodic axes; their length must be a multiple of dx"),
+    },
+    "gravity": ([0.0, 0.0, -9.81], "[m/s^2]"),
+    "body_force": ([0.0, 0.0, 0.0], "extra body force per unit mass [m/s^2]"),
+    "time": {
+        "end": (REQUIRED, "simulated end time [s]"),
+        "dt": ("auto", "'auto' or a fixed step [s] (refused above the stable limit)"),
+        "courant": (0.25, "C of eq 24, in (0, 0.3]"),
+        "max_dt": (None, "cap on the automatic step [s]"),
+        "max_steps": (100_000_000, "safety cap on the number of steps"),
+    },
+    "output": {
+        "file": (None, "HDF5 path; default <name>.h5 in the working directory"),
+        "series_interval": (None, "time-series sampling [s]; default end/200"),
+        "snapshot_interval": (None, "particle snapshots [s]; default end/10; 0 = first and last only"),
+        "progress_interval": (2.0, "wall-clock seconds between progress lines"),
+    },
+    "stability": {
+        "max_density_ratio": (1.5, "rho/rho0 above which the run stops as unstable"),
+        "max_mach": (1.0, "|v|/c0 above which the run stops as unstable"),
+    },
+}
+
+
+def _fill(section: dict, schema: dict, path: str) -> dict:
+    if not isinstance(section, dict):
+        raise SceneError(f"scene key '{path}' must be an object, got {type(section).__name__}")
+    unknown = sorted(set(section) - set(schema))
+    if unknown:
+        where = f"'{path}'" if path else "the top level"
+        raise SceneError(f"unknown scene key(s) {unknown} in {where}; allowed: {sorted(schema)}")
+    out = {}
+    for key, spec in schema.items():
+        full = f"{path}.{key}" if path else key
+        if isinstance(spec, dict):
+            out[key] = _fill(section.get(key, {}), spec, full)
+            continue
+        default, _ = spec
+        if key in section:
+            out[key] = section[key]
+        elif default is REQUIRED:
+            raise SceneError(f"scene key '{full}' is required ({spec[1]})")
+        else:
+            out[key] = copy.deepcopy(default)
+    return out
+
+
+def _vector(value, path: str) -> list[float]:
+    if not (isinstance(value, (list, tuple)) and len(value) == 3):
+        raise SceneError(f"scene key '{path}' must be a list of 3 numbers, got {value!r}")
+    try:
+        vec = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise SceneError(f"scene key '{path}' must be a list of 3 numbers, got {value!r}") from None
+    if not all(math.isfinite(v) for v in vec):
+        raise SceneError(f"scene key '{path}' must be finite, got {value!r}")
+    return vec
+
+
+def _number(value, path: str, *, positive=False, nonnegative=False, unit="") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SceneError(f"scene key '{path}' must be a finite number {unit}, got {value!r}")
+    if positive and not value > 0:
+        raise SceneError(f"scene key '{path}' = {value}: must be > 0 {unit}")
+    if nonnegative and not value >= 0:
+        raise SceneError(f"scene key '{path}' = {value}: must be >= 0 {unit}")
+    return float(value)
+
+
+def _shape(entry: dict, path: str, shapes: dict) -> tuple[str, dict]:
+    """A region or wall entry holds exactly one shape key (plus 'name' for walls)."""
+    if not isinstance(entry, dict):
+        raise SceneError(f"scene key '{path}' must be an object")
+    kinds = [k for k in entry if k in shapes]
+    extra = sorted(set(entry) - set(shapes) - {"name"})
+    if len(kinds) != 1 or extra:
+        raise SceneError(f"scene key '{path}' must hold exactly one of {sorted(shapes)} (and optionally 'name'); got {sorted(entry)}")
+    kind = kinds[0]
+    return kind, _fill(entry[kind], shapes[kind], f"{path}.{kind}")
+
+
+REGION_SHAPES = {
+    "box": {"lo": (REQUIRED, "[m]"), "hi": (REQUIRED, "[m]")},
+    "cylinder": {"center": (REQUIRED, "centre of the base [m]"), "axis": ([0, 0, 1], "unit axis"),
+                 "radius": (REQUIRED, "[m]"), "length": (REQUIRED, "along the axis [m]")},
+}
+WALL_SHAPES = {
+    "plane": {"point": (REQUIRED, "a point on the plane [m]"), "normal": (REQUIRED, "unit normal into the liquid")},
+    "cylinder": {"center": (REQUIRED, "a point on the axis [m]"), "axis": ([0, 0, 1], "unit axis"),
+                 "radius": (REQUIRED, "[m]; liquid is inside")},
+}
+
+
+def _unit(vec, path):
+    norm = math.sqrt(sum(v * v for v in vec))
+    if norm == 0:
+        raise SceneError(f"scene key '{path}' must not be the zero vector")
+    return [v / norm for v in vec]
+
+
+def validate(raw: dict) -> dict:
+    """Returns the scene with defaults filled in and every value checked."""
+    s = _fill(raw, SCHEMA, "")
+    liq = s["liquid"]
+    for key, unit in [("rest_density", "kg/m^3"), ("sound_speed", "m/s"),
+                      ("kinematic_viscosity", "m^2/s"), ("particle_spacing", "m"),
+                      ("smoothing_length_factor", "")]:
+        liq[key] = _number(liq[key], f"liquid.{key}", positive=True, unit=unit)
+    liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
+    liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
+    if not isinstance(liq["regions"], list) or not liq["regions"]:
+        raise SceneError("scene key 'liquid.regions' must be a non-empty list")
+    regions = []
+    for k, entry in enumerate(liq["regions"]):
+        kind, spec = _shape(entry, f"liquid.regions[{k}]", REGION_SHAPES)
+        p = f"liquid.regions[{k}].{kind}"
+        if kind == "box":
+            spec = {"lo": _vector(spec["lo"], p + ".lo"), "hi": _vector(spec["hi"], p + ".hi")}
+            if any(h <= l for l, h in zip(spec["lo"], spec["hi"])):
+                raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
+        else:
+            spec = {"center": _vector(spec["center"], p + ".center"),
+                    "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
+                    "radius": _number(spec["radius"], p + ".radius", positive=True, unit="m"),
+                    "length": _number(spec["length"], p + ".length", positive=True, unit="m")}
+        regions.append({kind: spec})
+    liq["regions"] = regions
+
+    walls = []
+    if not isinstance(s["walls"], list):
+        raise SceneError("scene key 'walls' must be a list")
+    for k, entry in enumerate(s["walls"]):
+        kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES)
+        p = f"walls[{k}].{kind}"
+        name = str(entry.get("name", f"{kind}{k}"))
+        if kind == "plane":
+            spec = {"point": _vector(spec["point"], p + ".point"),
+                    "normal": _unit(_vector(spec["normal"], p + ".normal"), p + ".normal")}
+        else:
+            spec = {"center": _vector(spec["center"], p + ".center"),
+                    "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
+                    "radius": _number(spec["radius"], p + ".radius", positive=True, unit="m")}
+        walls.append({"name": name, kind: spec})
+    s["walls"] = walls
+
+    wm = s["wall_model"]
+    if wm["type"] not in ("dummy_particles", "spring_dashpot"):
+        raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: must be 'dummy_particles' or 'spring_dashpot'")
+    if not isinstance(wm["layers"], int) or wm["layers"] < 1:
+        raise SceneError(f"scene key 'wall_model.layers' = {wm['layers']!r}: must be an integer >= 1")
+    needed = math.ceil(2 * liq["smoothing_length_factor"])
+    if wm["type"] == "dummy_particles" and walls and wm["layers"] < needed:
+        raise SceneError(f"scene key 'wall_model.layers' = {wm['layers']}: must be >= {needed} "
+                         f"(2h/dx) so the kernel support never sees past the dummy layers")
+    for key in ("stiffness", "contact_radius"):
+        if wm[key] is not None:
+            wm[key] = _number(wm[key], f"wall_model.{key}", positive=True)
+    wm["restitution"] = _number(wm["restitution"], "wall_model.restitution", positive=True)
+    if wm["restitution"] > 1:
+        raise SceneError(f"scene key 'wall_model.restitution' = {wm['restitution']}: must be in (0, 1]")
+
+    dom = s["domain"]
+    dom["lo"], dom["hi"] = _vector(dom["lo"], "domain.lo"), _vector(dom["hi"], "domain.hi")
+    if not (isinstance(dom["periodic"], list) and len(dom["periodic"]) == 3 and all(isinstance(b, bool) for b in dom["periodic"])):
+        raise SceneError("scene key 'domain.periodic' must be a list of 3 booleans")
+    dx = liq["particle_spacing"]
+    for a in range(3):
+        length = dom["hi"][a] - dom["lo"][a]
+        if length <= 0:
+            raise SceneError(f"scene key 'domain.hi' must exceed 'domain.lo' on axis {a}")
+        if dom["periodic"][a] and abs(length / dx - round(length / dx)) > 1e-6:
+            raise SceneError(f"periodic axis {a}: domain length {length} m must be a multiple of "
+                             f"liquid.particle_spacing = {dx} m")
+
+    s["gravity"] = _vector(s["gravity"], "gravity")
+    s["body_force"] = _vector(s["body_force"], "body_force")
+    t = s["time"]
+    t["end"] = _number(t["end"], "time.end", positive=True, unit="s")
+    if t["dt"] != "auto":
+        t["dt"] = _number(t["dt"], "time.dt", positive=True, unit="s")
+    t["courant"] = _number(t["courant"], "time.courant", positive=True)
+    if t["courant"] > 0.3:
+        raise SceneError(f"scene key 'time.courant' = {t['courant']}: must be <= 0.3 (paper's eq 24 range 0.1-0.3)")
+    if t["max_dt"] is not None:
+        t["max_dt"] = _number(t["max_dt"], "time.max_dt", positive=True, unit="s")
+    out = s["output"]
+    if out["series_interval"] is None:
+        out["series_interval"] = t["end"] / 200
+    if out["snapshot_interval"] is None:
+        out["snapshot_interval"] = t["end"] / 10
+    out["series_interval"] = _number(out["series_interval"], "output.series_interval", positive=True, unit="s")
+    out["snapshot_interval"] = _number(out["snapshot_interval"], "output.snapshot_interval", nonnegative=True, unit="s")
+    st = s["stability"]
+    st["max_density_ratio"] = _number(st["max_density_ratio"], "stability.max_density_ratio", positive=True)
+    if st["max_density_ratio"] <= 1:
+        raise SceneError("scene key 'stability.max_density_ratio' must be > 1")
+    st["max_mach"] = _number(st["max_mach"], "stability.max_mach", positive=True)
+    return s
+
+
+def load(path: str | Path, overrides: dict | None = None) -> dict:
+    """Reads and validates a scene file; `overrides` maps dotted keys ('liquid.particle_spacing') to values."""
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"scene file not found: {path}") from None
+    except json.JSONDecodeError as err:
+        raise SceneError(f"scene file {path} is not valid JSON: {err}") from None
+    for dotted, value in (overrides or {}).items():
+        set_dotted(raw, dotted, value)
+    return validate(raw)
+
+
+def set_dotted(raw: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = raw
+    for key in keys[:-1]:
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            raise SceneError(f"override '{dotted}': '{key}' is not a section")
+    node[keys[-1]] = value

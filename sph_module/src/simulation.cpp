@@ -1,0 +1,339 @@
+#include "sphdem/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <omp.h>
+
+#include "sphdem/density_summation.hpp"
+#include "sphdem/dummy_boundary.hpp"
+#include "sphdem/errors.hpp"
+#include "sphdem/fluid_forces.hpp"
+
+namespace sphdem {
+
+void FluidModel::validate() const {
+  require_positive("rest_density", rest_density, "kg/m^3");
+  require_positive("sound_speed", sound_speed, "m/s");
+  require_positive("kinematic_viscosity", kinematic_viscosity, "m^2/s");
+  require_positive("smoothing_length", smoothing_length, "m");
+  if (artificial_viscosity < 0.0) throw_parameter("artificial_viscosity", artificial_viscosity, "must be >= 0");
+}
+
+namespace {
+// Adds the wall time since construction to one stage's total when it goes out of scope.
+class StageTimer {
+ public:
+  StageTimer(std::map<std::string, double>& totals, const char* stage)
+      : total_(totals[stage]), start_(omp_get_wtime()) {}
+  ~StageTimer() { total_ += omp_get_wtime() - start_; }
+
+ private:
+  double& total_;
+  double start_;
+};
+
+double default_skin(const SimulationConfig& c) {
+  return c.neighbour_skin >= 0 ? c.neighbour_skin : 0.1 * 2.0 * c.fluid.smoothing_length;
+}
+}  // namespace
+
+Simulation::Simulation(ParticleArrays particles, SimulationConfig config)
+    : particles_(std::move(particles)),
+      config_(std::move(config)),
+      neighbours_((config_.fluid.validate(), 2.0 * config_.fluid.smoothing_length), default_skin(config_)) {
+  validate();
+  viscous_velocity_ = particles_.velocity;
+  // Boundary particles start at rest density until the first extrapolation.
+  for (std::size_t i = 0; i < particles_.count; ++i)
+    if (!particles_.is_fluid(i)) particles_.density[i] = config_.fluid.rest_density;
+  compute_rates();
+  if (config_.time.fixed_dt > 0.0) {
+    std::string which;
+    const double limit = stable_limit(&which);
+    if (config_.time.fixed_dt > limit) {
+      std::ostringstream os;
+      os << "above the stable limit " << limit << " s set by the " << which;
+      throw_parameter("dt", config_.time.fixed_dt, os.str());
+    }
+  }
+  dt_ = choose_dt();
+  save_state();
+}
+
+void Simulation::validate() const {
+  const auto& p = particles_;
+  const auto& c = config_;
+  if (p.count == 0) throw ParameterError("the scene has no particles");
+  std::size_t fluid = 0;
+  for (std::size_t i = 0; i < p.count; ++i) {
+    if (!(p.mass[i] > 0.0)) throw_parameter("mass of particle " + std::to_string(p.id[i]), p.mass[i], "must be > 0 kg");
+    const double* x = &p.position[3 * i];
+    if (!std::isfinite(x[0] + x[1] + x[2]))
+      throw_parameter("position of particle " + std::to_string(p.id[i]), "non-finite", "must be finite");
+    if (!c.domain.contains(x)) {
+      std::ostringstream os;
+      os << "(" << x[0] << ", " << x[1] << ", " << x[2] << ")";
+      throw_parameter("position of particle " + std::to_string(p.id[i]), os.str(), "is outside the domain box");
+    }
+    if (!p.is_fluid(i)) continue;
+    ++fluid;
+    const Eigen::Vector3d xi(x[0], x[1], x[2]);
+    Eigen::Vector3d n;
+    for (std::size_t w = 0; w < c.walls.size(); ++w)
+      if (c.walls[w].signed_distance(xi, n) < 0.0) {
+        std::ostringstream os;
+        os << "(" << x[0] << ", " << x[1] << ", " << x[2] << ") m";
+        throw_parameter("position of liquid particle " + std::to_string(p.id[i]), os.str(),
+                        "is behind wall '" + c.walls[w].name + "' (outside the liquid region)");
+      }
+  }
+  if (fluid == 0) throw ParameterError("the scene has no liquid particles");
+  for (int a = 0; a < 3; ++a)
+    if (!(c.domain.hi[a] > c.domain.lo[a]))
+      throw_parameter("domain.hi[" + std::to_string(a) + "]", c.domain.hi[a], "must exceed domain.lo");
+  if (c.wall_contact.enabled()) {
+    if (!(c.wall_contact.contact_radius > 0))
+      throw_parameter("wall_contact.contact_radius", c.wall_contact.contact_radius, "must be > 0 m");
+    if (c.wall_contact.damping < 0) throw_parameter("wall_contact.damping", c.wall_contact.damping, "must be >= 0 N s/m");
+  }
+  const auto& t = c.time;
+  if (!(t.courant > 0 && t.courant <= t.courant_max))
+    throw_parameter("courant", t.courant, "must be in (0, " + std::to_string(t.courant_max) + "] (eq 24)");
+  if (t.fixed_dt < 0) throw_parameter("dt", t.fixed_dt, "must be > 0 s, or 0 for automatic");
+  if (!(t.max_dt > 0)) throw_parameter("max_dt", t.max_dt, "must be > 0 s");
+}
+
+void Simulation::add_external_term(std::shared_ptr<ExternalTerm> term) {
+  external_terms_.push_back(std::move(term));
+  compute_rates();
+  dt_ = choose_dt();
+}
+
+void Simulation::compute_rates() {
+  ParticleArrays& p = particles_;
+  const SimulationConfig& c = config_;
+  const FluidModel& fluid = c.fluid;
+  const std::size_t n = p.count;
+
+  {
+    StageTimer t(stage_seconds_, "neighbours");
+    neighbours_.update(p, c.domain);
+  }
+
+  {
+    StageTimer t(stage_seconds_, "density");
+    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_);
+  }
+  {
+    StageTimer t(stage_seconds_, "external");
+    for (auto& term : external_terms_) term->add_density(p, p.density.data());
+  }
+
+  const TaitEquationOfState eos = fluid.eos();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.is_fluid(i)) p.pressure[i] = eos.pressure(p.density[i]);
+
+  std::array<double, 3> body;
+  for (int a = 0; a < 3; ++a) body[a] = c.gravity[a] + c.body_force[a];
+  {
+    StageTimer t(stage_seconds_, "boundary");
+    update_boundary_particles(p, neighbours_, c.domain, fluid, body, viscous_velocity_.data());
+  }
+
+  std::fill(p.acceleration.begin(), p.acceleration.end(), 0.0);
+  bounds_ = TimeStepBounds{};
+  {
+    StageTimer t(stage_seconds_, "pair_forces");
+    bounds_.acoustic = add_fluid_pair_forces(p, neighbours_, c.domain, fluid, pair_gradient_.data(),
+                                             viscous_velocity_.data(),
+                                             p.acceleration.data());
+  }
+  {
+    StageTimer t(stage_seconds_, "walls");
+    add_wall_contact_forces(p, c.walls, c.wall_contact, viscous_velocity_.data(), p.acceleration.data());
+  }
+  StageTimer external_timer(stage_seconds_, "external");
+  for (auto& term : external_terms_) {
+    term->add_acceleration(p, viscous_velocity_.data(), p.acceleration.data());
+    const double dt = term->stable_time_step();
+    if (dt < bounds_.external) {
+      bounds_.external = dt;
+      bounds_.external_name = term->name();
+    }
+  }
+
+  double max_acc2 = 0.0, min_mass = std::numeric_limits<double>::infinity();
+#pragma omp parallel for schedule(static) reduction(max : max_acc2) reduction(min : min_mass)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!p.is_fluid(i)) {
+      for (int a = 0; a < 3; ++a) p.acceleration[3 * i + a] = 0.0;  // boundaries move kinematically
+      continue;
+    }
+    double a2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      p.acceleration[3 * i + a] += body[a];
+      a2 += p.acceleration[3 * i + a] * p.acceleration[3 * i + a];
+    }
+    max_acc2 = std::max(max_acc2, a2);
+    min_mass = std::min(min_mass, p.mass[i]);
+  }
+  const double h = fluid.smoothing_length;
+  if (max_acc2 > 0) bounds_.force = std::sqrt(h / std::sqrt(max_acc2));
+  bounds_.viscous = c.time.viscous_factor * h * h / fluid.kinematic_viscosity;
+  if (c.wall_contact.enabled() && !c.walls.empty())
+    bounds_.wall_contact = c.time.wall_contact_fraction * c.wall_contact.contact_time(min_mass);
+}
+
+double Simulation::stable_limit(std::string* which) const {
+  return bounds_.limit(config_.time.courant_max, which);
+}
+
+double Simulation::choose_dt() const {
+  if (config_.time.fixed_dt > 0.0) return config_.time.fixed_dt;
+  return std::min(bounds_.limit(config_.time.courant), config_.time.max_dt);
+}
+
+void Simulation::step() {
+  ParticleArrays& p = particles_;
+  const std::size_t n = p.count;
+  const double dt = dt_, half = 0.5 * dt_;
+  const Domain& domain = config_.domain;
+  {
+    StageTimer t(stage_seconds_, "save_state");
+    save_state();
+  }
+  {
+    StageTimer t(stage_seconds_, "integrate");
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      double* x = &p.position[3 * i];
+      double* v = &p.velocity[3 * i];
+      double* u = &viscous_velocity_[3 * i];
+      if (p.is_fluid(i)) {
+        const double* a = &p.acceleration[3 * i];
+        for (int k = 0; k < 3; ++k) {
+          v[k] += half * a[k];        // kick to v(n+1/2)
+          x[k] += dt * v[k];          // drift to x(n+1)
+          u[k] = v[k] + half * a[k];  // v(n+1) estimate for the viscous terms
+        }
+      } else {
+        for (int k = 0; k < 3; ++k) x[k] += dt * v[k];  // boundary: prescribed motion
+      }
+      domain.wrap(x);
+    }
+  }
+  compute_rates();
+  {
+    StageTimer t(stage_seconds_, "integrate");
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i)
+      if (p.is_fluid(i))
+        for (int k = 0; k < 3; ++k) p.velocity[3 * i + k] += half * p.acceleration[3 * i + k];
+  }
+  time_ += dt;
+  ++steps_;
+
+  std::string problem;
+  {
+    StageTimer t(stage_seconds_, "stability_check");
+    problem = check_stability(p, domain, config_.fluid, config_.limits);
+  }
+  if (!problem.empty()) {
+    std::ostringstream os;
+    os << "unstable at step " << steps_ << ", t = " << time_ << " s (dt = " << dt << " s): " << problem;
+    restore_state();
+    --steps_;
+    os << ". Last good state restored (t = " << time_ << " s).";
+    throw InstabilityError(os.str());
+  }
+  if (config_.time.fixed_dt > 0.0) {
+    std::string which;
+    const double limit = stable_limit(&which);
+    if (config_.time.fixed_dt > limit) {
+      std::ostringstream os;
+      os << "fixed dt = " << config_.time.fixed_dt << " s exceeds the stable limit " << limit
+         << " s set by the " << which << " at t = " << time_ << " s (step " << steps_ << ")";
+      throw InstabilityError(os.str());
+    }
+  }
+  dt_ = choose_dt();
+}
+
+long Simulation::advance(double end_time, long max_steps) {
+  long taken = 0;
+  while (time_ < end_time * (1.0 - 1e-12) && taken < max_steps) {
+    step();
+    ++taken;
+  }
+  return taken;
+}
+
+void Simulation::save_state() {
+  saved_x_ = particles_.position;
+  saved_v_ = particles_.velocity;
+  saved_a_ = particles_.acceleration;
+  saved_rho_ = particles_.density;
+  saved_p_ = particles_.pressure;
+  saved_time_ = time_;
+  saved_dt_ = dt_;
+}
+
+void Simulation::restore_state() {
+  // Copy (not swap) so the numpy views onto the particle arrays stay valid.
+  std::copy(saved_x_.begin(), saved_x_.end(), particles_.position.begin());
+  std::copy(saved_v_.begin(), saved_v_.end(), particles_.velocity.begin());
+  std::copy(saved_a_.begin(), saved_a_.end(), particles_.acceleration.begin());
+  std::copy(saved_rho_.begin(), saved_rho_.end(), particles_.density.begin());
+  std::copy(saved_p_.begin(), saved_p_.end(), particles_.pressure.begin());
+  time_ = saved_time_;
+  dt_ = saved_dt_;
+  neighbours_.update(particles_, config_.domain, true);
+}
+
+Diagnostics Simulation::diagnostics() const {
+  const ParticleArrays& p = particles_;
+  const SimulationConfig& c = config_;
+  double ke = 0, pe = 0, vmax2 = 0, max_err = 0, sum_err = 0, px = 0, py = 0, pz = 0;
+  long fluid = 0;
+  const std::size_t n = p.count;
+#pragma omp parallel for reduction(+ : ke, pe, sum_err, px, py, pz, fluid) reduction(max : vmax2, max_err)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!p.is_fluid(i)) continue;
+    const double* x = &p.position[3 * i];
+    const double* v = &p.velocity[3 * i];
+    const double m = p.mass[i];
+    const double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    ke += 0.5 * m * v2;
+    pe -= m * (c.gravity[0] * x[0] + c.gravity[1] * x[1] + c.gravity[2] * x[2]);
+    vmax2 = std::max(vmax2, v2);
+    // Compression is the error of weak compressibility; the kernel deficit of free-surface particles
+    // (rho < rho0, P clamped to 0) is not, so the maximum counts compression only.
+    const double err = p.density[i] / c.fluid.rest_density - 1.0;
+    max_err = std::max(max_err, err);
+    sum_err += std::abs(err);
+    px += m * v[0];
+    py += m * v[1];
+    pz += m * v[2];
+    ++fluid;
+  }
+  Diagnostics d{};
+  d.time = time_;
+  d.dt = dt_;
+  d.kinetic_energy = ke;
+  d.potential_energy = pe;
+  d.max_speed = std::sqrt(vmax2);
+  d.max_density_error = max_err;
+  d.mean_density_error = fluid ? sum_err / fluid : 0.0;
+  d.neighbours_per_particle = neighbours_.mean_neighbours();
+  d.momentum = {px, py, pz};
+  if (config_.time.fixed_dt > 0.0)
+    d.dt_bound = "fixed by the user";
+  else
+    bounds_.limit(config_.time.courant, &d.dt_bound);
+  return d;
+}
+
+}  // namespace sphdem

@@ -1,0 +1,116 @@
+// C++ unit tests of the SPH core's smallest pieces (kernel, EOS, pair-term antisymmetry, neighbour
+// list against brute force). Physics-level tests live in pytest.
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "sphdem/cubic_spline_kernel.hpp"
+#include "sphdem/neighbour_list.hpp"
+#include "sphdem/pair_terms.hpp"
+#include "sphdem/tait_eos.hpp"
+
+using namespace sphdem;
+static int failures = 0, passes = 0;
+#define CHECK(cond, ...)                                     \
+  do {                                                       \
+    if (cond) {                                              \
+      ++passes;                                              \
+    } else {                                                 \
+      ++failures;                                            \
+      std::printf("FAIL %s:%d: ", __FILE__, __LINE__);       \
+      std::printf(__VA_ARGS__);                              \
+      std::printf("\n");                                     \
+    }                                                        \
+  } while (0)
+
+static void kernel_normalisation() {
+  // Integral of W over its support: 4 pi int_0^2h W r^2 dr = 1 (Simpson, 2000 intervals).
+  const double h = 0.37;
+  const CubicSplineKernel k(h);
+  const int n = 2000;
+  const double b = 2 * h, dr = b / n;
+  double s = 0;
+  for (int i = 0; i <= n; ++i) {
+    const double r = i * dr, w = (i == 0 || i == n) ? 1 : (i % 2 ? 4 : 2);
+    s += w * k.value(r) * r * r;
+  }
+  s *= 4 * M_PI * dr / 3;
+  CHECK(std::abs(s - 1) < 1e-9, "kernel integral %.12f != 1", s);
+}
+
+static void kernel_derivative_matches_finite_difference() {
+  const CubicSplineKernel k(0.5);
+  double worst = 0;
+  for (double r = 0.01; r < 0.99; r += 0.0137) {
+    const double e = 1e-6, fd = (k.value(r + e) - k.value(r - e)) / (2 * e);
+    worst = std::max(worst, std::abs(fd - k.derivative(r)) / k.grad_norm);
+  }
+  CHECK(worst < 1e-6, "dW/dr differs from central difference by %.3g (relative to A/h)", worst);
+  CHECK(k.value(1.0) == 0.0 && k.derivative(1.0) == 0.0, "kernel not zero at r = 2h");
+}
+
+static void tait_round_trip() {
+  TaitEquationOfState eos{1000.0, 30.0};
+  eos.clamp_negative = false;
+  for (double rho : {990.0, 1000.0, 1003.0, 1050.0}) {
+    const double back = eos.density(eos.pressure(rho));
+    CHECK(std::abs(back - rho) < 1e-9 * rho, "Tait inverse: %g -> %g", rho, back);
+  }
+  CHECK(eos.pressure(1000.0) == 0.0, "P(rho0) must be 0");
+  eos.clamp_negative = true;
+  CHECK(eos.pressure(990.0) == 0.0, "clamped pressure must not be negative");
+}
+
+static void pair_terms_are_antisymmetric() {
+  // Swapping i and j flips x_ij and u_ij; coefficients must stay equal so forces cancel exactly.
+  const double m = 2e-3, F = -3.7, r2 = 0.4, inv_rs = 1.0 / 2000.0, inv_r2e = 1.0 / 0.401;
+  CHECK(pair_terms::pressure(m, 10.0 / (1001.0 * 1001.0), 20.0 / (999.0 * 999.0), F) ==
+            pair_terms::pressure(m, 20.0 / (999.0 * 999.0), 10.0 / (1001.0 * 1001.0), F),
+        "pressure term not symmetric");
+  CHECK(pair_terms::laminar_viscosity(m, 1e-3, r2, F, inv_rs, inv_r2e) < 0,
+        "viscous coefficient must pull u_i towards u_j (negative along u_ij)");
+  CHECK(pair_terms::artificial_viscosity(m, 0.1, 30, 0.01, +1.0, F, inv_rs, inv_r2e) == 0.0,
+        "artificial viscosity must vanish for separating pairs");
+  CHECK(pair_terms::artificial_viscosity(m, 0.1, 30, 0.01, -1.0, F, inv_rs, inv_r2e) > 0.0,
+        "artificial viscosity must repel approaching pairs (positive along x_ij)");
+}
+
+static void neighbour_list_matches_brute_force() {
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::size_t n = 600;
+  ParticleArrays p(n);
+  for (std::size_t i = 0; i < 3 * n; ++i) p.position[i] = u(rng);
+  Domain d;
+  d.periodic = {true, false, true};
+  const double support = 0.12;
+  NeighbourList nl(support, 0.0);
+  nl.update(p, d, true);
+  long mismatches = 0, pairs = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<char> listed(n, 0);
+    for (auto k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) listed[nl.indices()[k]] = 1;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      double r2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double s = d.separation(a, p.position[3 * i + a] - p.position[3 * j + a]);
+        r2 += s * s;
+      }
+      const bool inside = r2 < support * support;
+      pairs += inside;
+      mismatches += (inside != bool(listed[j]));
+    }
+  }
+  CHECK(mismatches == 0 && pairs > 0, "neighbour list: %ld mismatches in %ld pairs", mismatches, pairs);
+}
+
+int main() {
+  kernel_normalisation();
+  kernel_derivative_matches_finite_difference();
+  tait_round_trip();
+  pair_terms_are_antisymmetric();
+  neighbour_list_matches_brute_force();
+  std::printf("%d passed, %d failed\n", passes, failures);
+  return failures ? 1 : 0;
+}
