@@ -34,8 +34,8 @@ std::vector<T> flat(const py::array_t<T, py::array::c_style | py::array::forceca
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "sphdem C++ SPH engine (weakly compressible SPH, Zhu, Wu & Yin 2021)";
-  static py::exception<ParameterError> parameter_error(m, "ParameterError", PyExc_ValueError);
-  static py::exception<InstabilityError> instability_error(m, "InstabilityError", PyExc_RuntimeError);
+  py::register_exception<ParameterError>(m, "ParameterError", PyExc_ValueError);
+  py::register_exception<InstabilityError>(m, "InstabilityError", PyExc_RuntimeError);
 
   m.def("kernel_value", [](double r, double h) { return CubicSplineKernel(h).value(r); }, py::arg("r"), py::arg("h"),
         "Cubic spline W(r, h) of eq 2 [1/m^3]");

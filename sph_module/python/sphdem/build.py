@@ -80,6 +80,27 @@ def _inside_region(points: np.ndarray, region: dict) -> np.ndarray:
     return (along >= 0) & (along <= region["cylinder"]["length"]) & (radial <= region["cylinder"]["radius"])
 
 
+def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float) -> np.ndarray:
+    """Moves liquid particles along gravity so each layer has the density of its hydrostatic pressure.
+
+    With s the height above the liquid's base s0 on the uniform lattice, the liquid mass above a
+    particle fixes its pressure, P = rho0 g (H - s) (H: lattice top + dx/2). Tait gives rho(P), and the
+    compressed height is s'(s) = s0 + int_s0^s rho0/rho ds, which has the closed form used below.
+    One free surface at the top of the liquid is assumed (true for the box and cylinder fills here)."""
+    g = np.array(scene["gravity"])
+    g_norm = float(np.linalg.norm(g))
+    if g_norm == 0 or len(points) == 0:
+        return points
+    up = -g / g_norm
+    liq = scene["liquid"]
+    stiffness = liq["sound_speed"] ** 2 * liq["rest_density"] / 7.0
+    a = liq["rest_density"] * g_norm / stiffness
+    s = points @ up
+    s0, top = s.min() - 0.5 * dx, s.max() + 0.5 * dx
+    compressed = s0 + 7.0 / (6.0 * a) * ((1 + a * (top - s0)) ** (6 / 7) - (1 + a * (top - s)) ** (6 / 7))
+    return points + np.outer(compressed - s, up)
+
+
 def engine_domain(scene: dict) -> tuple[list, list]:
     """The engine's box: the scene's domain grown on solid sides to hold the dummy layers."""
     dx = scene["liquid"]["particle_spacing"]
@@ -112,6 +133,8 @@ def make_particles(scene: dict) -> dict:
         raise SceneError("liquid.regions produce no particles inside the walls and domain "
                          f"(particle_spacing = {dx} m)")
 
+    if liq["hydrostatic_start"]:
+        liquid = hydrostatic_compression(liquid, scene, dx)
     parts = [liquid]
     kinds = [np.full(len(liquid), FLUID, np.uint8)]
     if walls and scene["wall_model"]["type"] == "dummy_particles":

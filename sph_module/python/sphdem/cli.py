@@ -46,7 +46,7 @@ def main(argv=None) -> int:
             print(json.dumps(scene_mod.load(args.scene), indent=2))
             return 0
         if args.command == "demo":
-            from sphdem.studies_dam_break import run_and_report
+            from sphdem.analysis.dam_break import run_and_report
             return run_and_report(DEMO_SCENE, args.out)
         scene = scene_mod.load(args.scene, _overrides(args.set))
         result = run_scene(scene, args.out, quiet=args.quiet)

@@ -34,6 +34,8 @@ SCHEMA = {
         "artificial_viscosity": (0.0, "Monaghan alpha [-]; 0 = off"),
         "clamp_negative_pressure": (True, "no tension at free surfaces"),
         "initial_velocity": ([0.0, 0.0, 0.0], "[m/s]"),
+        "hydrostatic_start": (False, "pre-compress the liquid along gravity so it starts in hydrostatic "
+                                     "equilibrium (no start-up pressure wave)"),
         "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
     },
     "walls": ([], "list of {'name', 'plane': {point, normal}} or {'name', 'cylinder': {center, axis, radius}}"),
@@ -157,6 +159,8 @@ def validate(raw: dict) -> dict:
         liq[key] = _number(liq[key], f"liquid.{key}", positive=True, unit=unit)
     liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
     liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
+    if not isinstance(liq["hydrostatic_start"], bool):
+        raise SceneError("scene key 'liquid.hydrostatic_start' must be true or false")
     if not isinstance(liq["regions"], list) or not liq["regions"]:
         raise SceneError("scene key 'liquid.regions' must be a non-empty list")
     regions = []

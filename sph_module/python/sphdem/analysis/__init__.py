@@ -1,0 +1,1 @@
+"""Post-processing of HDF5 results: probes, analytic references, comparison plots."""
