@@ -11,7 +11,8 @@ add_library(sphdem_core STATIC
 )
 target_include_directories(sphdem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
-target_compile_options(sphdem_core PRIVATE -O3)
+# -fno-math-errno lets sqrt compile to one instruction; finite-math stays on, so NaN checks work.
+target_compile_options(sphdem_core PRIVATE -O3 -fno-math-errno)
 
 # The extension is written next to the package sources so that `import sphdem` finds it
 # through the .pth file that .ci/setup installs (an in-place, editable build).

@@ -2,40 +2,75 @@
 
 #include <cmath>
 
+#include <omp.h>
+
+#include "sphdem/scatter_buffers.hpp"
+
 namespace sphdem {
 
-void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
-                 const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient) {
-  pair_gradient.resize(nl.indices().size());
-  double* grad = pair_gradient.data();
+namespace {
+
+template <bool Periodic>
+void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
+               const CubicSplineKernel& kernel, ScatterBuffers& scatter, double* grad) {
   const double* x = p.position.data();
   const double* m = p.mass.data();
   const auto& off = nl.offsets();
+  const auto& mid = nl.boundary_begin();
   const auto& idx = nl.indices();
-  const double w0 = kernel.value(0.0);
   const double support2 = 4.0 * kernel.h * kernel.h;
   const std::size_t n = p.count;
-#pragma omp parallel for schedule(dynamic, 512)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!p.is_fluid(i)) continue;
-    double rho = m[i] * w0;
-    for (std::int64_t k = off[i]; k < off[i + 1]; ++k) {
-      const std::size_t j = std::size_t(idx[k]);
-      double r2 = 0;
-      for (int a = 0; a < 3; ++a) {
-        const double d = domain.separation(a, x[3 * i + a] - x[3 * j + a]);
-        r2 += d * d;
-      }
-      if (r2 < support2) {
+#pragma omp parallel
+  {
+    double* rho = scatter.target(omp_get_thread_num());
+#pragma omp for schedule(dynamic, 256)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!p.is_fluid(i)) continue;
+      double rho_i = 0.0;
+      for (std::int64_t k = off[i]; k < off[i + 1]; ++k) {
+        const std::size_t j = std::size_t(idx[k]);
+        double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
+        if constexpr (Periodic) {
+          dx = domain.separation(0, dx);
+          dy = domain.separation(1, dy);
+          dz = domain.separation(2, dz);
+        }
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        if (r2 >= support2) {
+          grad[k] = 0.0;
+          continue;
+        }
         const double r = std::sqrt(r2);
-        rho += m[j] * kernel.value(r);
+        const double W = kernel.value(r);
         grad[k] = kernel.derivative_over_r(r);
-      } else {
-        grad[k] = 0.0;
+        rho_i += m[j] * W;
+        if (k < mid[i]) rho[j] += m[i] * W;  // liquid half list: the partner gets its share too
       }
+      rho[i] += rho_i;
     }
-    density[i] = rho;
   }
+}
+
+}  // namespace
+
+void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
+                 const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient,
+                 ScatterBuffers& scatter) {
+  pair_gradient.resize(nl.indices().size());
+  const double w0 = kernel.value(0.0);
+  const std::size_t n = p.count;
+  // Liquid entries start from the self term; boundary entries are never written by the pair loop
+  // (both members of a half-list pair are liquid), and their private copies add zero to them.
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.is_fluid(i)) density[i] = p.mass[i] * w0;
+  scatter.prepare(density, n, 0.0);
+  const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
+  if (periodic)
+    sum_pairs<true>(p, nl, domain, kernel, scatter, pair_gradient.data());
+  else
+    sum_pairs<false>(p, nl, domain, kernel, scatter, pair_gradient.data());
+  scatter.reduce_sum();
 }
 
 }  // namespace sphdem

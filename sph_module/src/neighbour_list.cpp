@@ -37,11 +37,6 @@ bool NeighbourList::update(const ParticleArrays& p, const Domain& domain, bool f
   return stale;
 }
 
-double NeighbourList::mean_neighbours() const {
-  const std::size_t n = offsets_.empty() ? 0 : offsets_.size() - 1;
-  return n ? double(indices_.size()) / double(n) : 0.0;
-}
-
 void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
   const std::size_t n = p.count;
   const double* x = p.position.data();
@@ -82,20 +77,17 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
   }
 
   const double cutoff2 = cutoff_ * cutoff_;
-  // Visits the neighbours of i within the cutoff; two passes (count, then fill) keep the list
+  // Visits the partners of i within the cutoff that i stores (see the header): for liquid i, liquid
+  // j > i then boundary j; for boundary i, liquid j. Two passes (count, then fill) keep the list
   // compact and let every particle write its own slice without locks.
-  auto for_each_neighbour = [&](std::size_t i, auto&& visit) {
+  enum Part { liquid_half, boundary_partners, all_stored };
+  auto for_each_neighbour = [&](std::size_t i, Part part, auto&& visit) {
     const int ci[3] = {cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2)};
     const bool i_is_boundary = !p.is_fluid(i);
     int lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
-      if (domain.periodic[a] || cells[a] >= 3) {
-        lo[a] = ci[a] - 1;
-        hi[a] = ci[a] + 1;
-      } else {
-        lo[a] = 0;
-        hi[a] = cells[a] - 1;
-      }
+      lo[a] = ci[a] - 1;
+      hi[a] = ci[a] + 1;
       if (!domain.periodic[a]) {
         lo[a] = std::max(lo[a], 0);
         hi[a] = std::min(hi[a], cells[a] - 1);
@@ -110,7 +102,14 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
           for (std::int64_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
             const std::int32_t j = cell_particles[k];
             if (std::size_t(j) == i) continue;
-            if (i_is_boundary && !p.is_fluid(j)) continue;
+            const bool j_is_fluid = p.is_fluid(j);
+            if (i_is_boundary) {
+              if (!j_is_fluid) continue;
+            } else if (part == liquid_half) {
+              if (!j_is_fluid || std::size_t(j) < i) continue;
+            } else if (part == boundary_partners) {
+              if (j_is_fluid) continue;
+            }
             double d2 = 0;
             for (int a = 0; a < 3; ++a) {
               const double d = domain.separation(a, x[3 * i + a] - x[3 * j + a]);
@@ -122,10 +121,21 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
   };
 
   offsets_.assign(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 256)
+  boundary_begin_.assign(n, 0);
+  std::vector<std::int64_t> half_count(n, 0);
+  long liquid_partner_total = 0;
+  std::size_t liquid_count = 0;
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : liquid_count)
   for (std::size_t i = 0; i < n; ++i) {
     std::int64_t count = 0;
-    for_each_neighbour(i, [&](std::int32_t) { ++count; });
+    if (p.is_fluid(i)) {
+      for_each_neighbour(i, liquid_half, [&](std::int32_t) { ++count; });
+      half_count[i] = count;
+      for_each_neighbour(i, boundary_partners, [&](std::int32_t) { ++count; });
+      ++liquid_count;
+    } else {
+      for_each_neighbour(i, all_stored, [&](std::int32_t) { ++count; });
+    }
     offsets_[i + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
@@ -133,8 +143,19 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     std::int64_t k = offsets_[i];
-    for_each_neighbour(i, [&](std::int32_t j) { indices_[k++] = j; });
+    if (p.is_fluid(i)) {
+      for_each_neighbour(i, liquid_half, [&](std::int32_t j) { indices_[k++] = j; });
+      boundary_begin_[i] = k;
+      for_each_neighbour(i, boundary_partners, [&](std::int32_t j) { indices_[k++] = j; });
+    } else {
+      boundary_begin_[i] = k;
+      for_each_neighbour(i, all_stored, [&](std::int32_t j) { indices_[k++] = j; });
+    }
   }
+  // Every liquid pair is stored once but counts for both particles.
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.is_fluid(i)) liquid_partner_total += 2 * half_count[i] + (offsets_[i + 1] - boundary_begin_[i]);
+  mean_liquid_neighbours_ = liquid_count ? double(liquid_partner_total) / double(liquid_count) : 0.0;
   reference_position_ = p.position;
   ++builds_;
 }

@@ -124,7 +124,7 @@ void Simulation::compute_rates() {
 
   {
     StageTimer t(stage_seconds_, "density");
-    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_);
+    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_);
   }
   {
     StageTimer t(stage_seconds_, "external");
@@ -148,8 +148,8 @@ void Simulation::compute_rates() {
   {
     StageTimer t(stage_seconds_, "pair_forces");
     bounds_.acoustic = add_fluid_pair_forces(p, neighbours_, c.domain, fluid, pair_gradient_.data(),
-                                             viscous_velocity_.data(),
-                                             p.acceleration.data());
+                                             viscous_velocity_.data(), p.acceleration.data(),
+                                             pair_workspace_);
   }
   {
     StageTimer t(stage_seconds_, "walls");

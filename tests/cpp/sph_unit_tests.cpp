@@ -62,34 +62,50 @@ static void tait_round_trip() {
 }
 
 static void pair_terms_are_antisymmetric() {
-  // Swapping i and j flips x_ij and u_ij; coefficients must stay equal so forces cancel exactly.
-  const double m = 2e-3, F = -3.7, r2 = 0.4, inv_rs = 1.0 / 2000.0, inv_r2e = 1.0 / 0.401;
-  CHECK(pair_terms::pressure(m, 10.0 / (1001.0 * 1001.0), 20.0 / (999.0 * 999.0), F) ==
-            pair_terms::pressure(m, 20.0 / (999.0 * 999.0), 10.0 / (1001.0 * 1001.0), F),
-        "pressure term not symmetric");
-  CHECK(pair_terms::laminar_viscosity(m, 1e-3, r2, F, inv_rs, inv_r2e) < 0,
-        "viscous coefficient must pull u_i towards u_j (negative along u_ij)");
-  CHECK(pair_terms::artificial_viscosity(m, 0.1, 30, 0.01, +1.0, F, inv_rs, inv_r2e) == 0.0,
+  // Swapping i and j flips x_ij and u_ij; the factors g_ij must stay equal so forces cancel exactly.
+  const double F = -3.7, r2 = 0.4, inv_rs = 1.0 / 2000.0, inv_r2e = 1.0 / 0.401;
+  const double pr_i = 10.0 / (1001.0 * 1001.0), pr_j = 20.0 / (999.0 * 999.0);
+  CHECK(pair_terms::pressure(pr_i, pr_j, F) == pair_terms::pressure(pr_j, pr_i, F), "pressure term not symmetric");
+  CHECK(pair_terms::pressure(pr_i, pr_j, F) > 0, "positive pressure must repel (positive along x_ij)");
+  CHECK(pair_terms::laminar_viscosity(1e-3, r2, F, inv_rs, inv_r2e) < 0,
+        "viscous factor must pull u_i towards u_j (negative along u_ij)");
+  CHECK(pair_terms::artificial_viscosity(0.1, 30, 0.01, +1.0, F, inv_rs, inv_r2e) == 0.0,
         "artificial viscosity must vanish for separating pairs");
-  CHECK(pair_terms::artificial_viscosity(m, 0.1, 30, 0.01, -1.0, F, inv_rs, inv_r2e) > 0.0,
+  CHECK(pair_terms::artificial_viscosity(0.1, 30, 0.01, -1.0, F, inv_rs, inv_r2e) > 0.0,
         "artificial viscosity must repel approaching pairs (positive along x_ij)");
 }
 
 static void neighbour_list_matches_brute_force() {
+  // Liquid and boundary particles mixed; periodic on two axes. The stored lists (liquid half list,
+  // liquid->boundary, boundary->liquid) must reproduce every interacting pair exactly once.
   std::mt19937 rng(12345);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const std::size_t n = 600;
   ParticleArrays p(n);
   for (std::size_t i = 0; i < 3 * n; ++i) p.position[i] = u(rng);
+  for (std::size_t i = 0; i < n; i += 4) p.kind[i] = std::uint8_t(ParticleKind::boundary);
   Domain d;
   d.periodic = {true, false, true};
   const double support = 0.12;
   NeighbourList nl(support, 0.0);
   nl.update(p, d, true);
+  std::vector<std::vector<char>> listed(n, std::vector<char>(n, 0));
+  long duplicates = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) {
+      const std::size_t j = std::size_t(nl.indices()[k]);
+      const bool liquid_pair = p.is_fluid(i) && p.is_fluid(j);
+      if (liquid_pair) {
+        CHECK(j > i && k < nl.boundary_begin()[i], "liquid pair (%zu, %zu) not in the half-list part", i, j);
+        duplicates += listed[i][j] || listed[j][i];
+        listed[i][j] = listed[j][i] = 1;
+      } else {
+        duplicates += listed[i][j];
+        listed[i][j] = 1;
+      }
+    }
   long mismatches = 0, pairs = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::vector<char> listed(n, 0);
-    for (auto k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) listed[nl.indices()[k]] = 1;
+  for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i) continue;
       double r2 = 0;
@@ -97,12 +113,13 @@ static void neighbour_list_matches_brute_force() {
         const double s = d.separation(a, p.position[3 * i + a] - p.position[3 * j + a]);
         r2 += s * s;
       }
-      const bool inside = r2 < support * support;
+      const bool acts = p.is_fluid(i) || p.is_fluid(j);  // boundary-boundary pairs never act
+      const bool inside = r2 < support * support && acts;
       pairs += inside;
-      mismatches += (inside != bool(listed[j]));
+      mismatches += (inside != bool(listed[i][j]));
     }
-  }
-  CHECK(mismatches == 0 && pairs > 0, "neighbour list: %ld mismatches in %ld pairs", mismatches, pairs);
+  CHECK(mismatches == 0 && duplicates == 0 && pairs > 0, "neighbour list: %ld mismatches, %ld duplicates in %ld pairs",
+        mismatches, duplicates, pairs);
 }
 
 int main() {

@@ -8,6 +8,7 @@
 #include "sphdem/fluid_model.hpp"
 #include "sphdem/neighbour_list.hpp"
 #include "sphdem/particle_arrays.hpp"
+#include "sphdem/scatter_buffers.hpp"
 
 namespace sphdem {
 
@@ -15,6 +16,7 @@ namespace sphdem {
 // list entry of a liquid particle, F = (dW/dr)/r (0 outside the support), so the force pass that
 // follows at the same positions needs no second square root.
 void sum_density(const ParticleArrays& particles, const NeighbourList& neighbours, const Domain& domain,
-                 const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient);
+                 const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient,
+                 ScatterBuffers& scatter);
 
 }  // namespace sphdem

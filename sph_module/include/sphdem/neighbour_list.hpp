@@ -1,5 +1,10 @@
-// Verlet neighbour list built from a linked-cell grid: cost linear in N. Cells are at least
-// (support radius + skin) wide; the list is reused until some particle has moved more than skin/2.
+// Verlet neighbour lists built from a linked-cell grid: cost linear in N. Cells are at least
+// (support radius + skin) wide; the lists are reused until some particle has moved more than skin/2.
+//
+// Each liquid particle i owns two slices: liquid partners j > i (a half list: every liquid pair is
+// stored once and both sides are updated from it, Newton's third law), then its boundary partners.
+// Each boundary particle owns the list of its liquid partners (for the pressure extrapolation).
+// Boundary-boundary pairs never act and are not stored.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -16,21 +21,24 @@ class NeighbourList {
   // Rebuilds when needed (or when forced); returns true if it rebuilt.
   bool update(const ParticleArrays& particles, const Domain& domain, bool force = false);
 
-  // Neighbours j of particle i are indices[offsets[i] .. offsets[i+1]). Full list: (i, j) and (j, i)
-  // both appear. Boundary particles only list fluid neighbours (boundary-boundary pairs never act).
+  // Entries of particle i are indices[offsets[i] .. offsets[i+1]); for a liquid particle the liquid
+  // half-list part is [offsets[i], boundary_begin[i]) and its boundary part [boundary_begin[i], offsets[i+1]).
   const std::vector<std::int64_t>& offsets() const { return offsets_; }
+  const std::vector<std::int64_t>& boundary_begin() const { return boundary_begin_; }
   const std::vector<std::int32_t>& indices() const { return indices_; }
   double cutoff() const { return cutoff_; }
   long builds() const { return builds_; }
-  double mean_neighbours() const;
+  // Mean number of partners a liquid particle has within the cutoff (both halves counted).
+  double mean_neighbours() const { return mean_liquid_neighbours_; }
 
  private:
   void build(const ParticleArrays& particles, const Domain& domain);
   double cutoff_;  // support radius + skin
   double skin_;
   std::vector<double> reference_position_;
-  std::vector<std::int64_t> offsets_;
+  std::vector<std::int64_t> offsets_, boundary_begin_;
   std::vector<std::int32_t> indices_;
+  double mean_liquid_neighbours_ = 0.0;
   long builds_ = 0;
 };
 

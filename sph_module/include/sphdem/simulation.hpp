@@ -11,6 +11,8 @@
 
 #include "sphdem/domain.hpp"
 #include "sphdem/external_term.hpp"
+#include "sphdem/fluid_forces.hpp"
+#include "sphdem/scatter_buffers.hpp"
 #include "sphdem/fluid_model.hpp"
 #include "sphdem/neighbour_list.hpp"
 #include "sphdem/particle_arrays.hpp"
@@ -75,6 +77,8 @@ class Simulation {
   SimulationConfig config_;
   NeighbourList neighbours_;
   std::vector<std::shared_ptr<ExternalTerm>> external_terms_;
+  ScatterBuffers density_scatter_;
+  PairForceWorkspace pair_workspace_;
   std::vector<double> pair_gradient_;    // (dW/dr)/r per neighbour-list entry, this step
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
   TimeStepBounds bounds_;

@@ -1,0 +1,161 @@
+"""Attach a YADE scene to an sphdem fluid peer through YADE's FoamCoupling engine.
+
+Import this INSIDE yade's Python (the DEM script run by ``yade -x``). Typical script::
+
+    from sphdem.yade import attach
+    attach.init_mpi()                      # first, before building the scene
+    ... build O.bodies and O.engines (with a NewtonIntegrator) ...
+    fc = attach.couple(sphere_ids)         # FoamCoupling in point mode, before NewtonIntegrator
+    O.run(n, True)
+    attach.finish()                        # unambiguous terminate, MPI_Finalize, exit; no return
+
+Protocol facts this relies on: /work/shared/notes/yade-foamcoupling-protocol.md (Debian yade
+2023.02a). YADE is world rank 0, the fluid ranks are 1..P.
+"""
+import os
+import sys
+
+__all__ = ["CouplingSetupError", "init_mpi", "check_spheres", "couple", "set_bodies",
+           "finish", "abort"]
+
+
+class CouplingSetupError(RuntimeError):
+    """The YADE side cannot be coupled as configured (raised before anything is exchanged)."""
+
+
+_MPI = None      # mpi4py.MPI once init_mpi() ran
+_coupling = None  # the FoamCoupling engine made by couple()
+
+
+def _log(msg):
+    print("[yade-attach] " + msg, file=sys.stderr, flush=True)
+
+
+def init_mpi():
+    """Initialise MPI the way the fluid peer expects: ``yade.utils.initMPI()`` (MPI_Init_thread +
+    the collective ``MPI_Comm_split`` the peer matches), then mpi4py on top of it (for
+    ``finish()``). Call it once, early. Returns (rank, size); YADE must be rank 0 of >= 2."""
+    global _MPI
+    if _MPI is not None:
+        return _MPI.COMM_WORLD.Get_rank(), _MPI.COMM_WORLD.Get_size()
+    if "mpi4py.MPI" in sys.modules and sys.modules["mpi4py.MPI"].Is_initialized():
+        raise CouplingSetupError(
+            "mpi4py already initialised MPI before attach.init_mpi(): the peer then waits for "
+            "utils.initMPI()'s MPI_Comm_split, which never comes. Call attach.init_mpi() first "
+            "(or start the peer with PeerOptions::yade_splits_comm = false).")
+    from yade import utils
+    utils.initMPI()
+    from mpi4py import MPI  # MPI is already initialised: mpi4py only attaches to it
+    _MPI = MPI
+    rank, size = MPI.COMM_WORLD.Get_rank(), MPI.COMM_WORLD.Get_size()
+    if rank != 0 or size < 2:
+        abort("YADE is MPI rank %d of %d; it must be rank 0 with the fluid peer as ranks 1.. : "
+              "launch with `mpirun -n 1 yade -j1 -n -x script.py : -n 1 <fluid program>` "
+              "(sphdem.yade.launcher does this)" % (rank, size), code=2)
+    return rank, size
+
+
+def check_spheres(ids):
+    """Return ``ids`` as a list of ints after checking each is an existing, non-clump body with a
+    Sphere shape. FoamCoupling dereferences every listed body's shape as a Sphere (a non-sphere
+    aborts YADE with SIGABRT), so anything else is refused here, before the run."""
+    from yade import O
+    from yade.wrapper import Sphere
+    try:
+        ids = [int(i) for i in ids]
+    except (TypeError, ValueError):
+        raise CouplingSetupError("body ids must be an iterable of integers, got %r" % (ids,))
+    if len(set(ids)) != len(ids):
+        raise CouplingSetupError("duplicate body ids in the coupled list")
+    bad = []
+    for i in ids:
+        try:
+            b = O.bodies[i] if 0 <= i < len(O.bodies) else None
+        except IndexError:
+            b = None
+        if b is None:
+            bad.append("%d (no such body)" % i)
+        elif b.isClump or not isinstance(b.shape, Sphere):
+            bad.append("%d (%s)" % (i, "clump" if b.isClump else type(b.shape).__name__))
+        if len(bad) >= 5:
+            break
+    if bad:
+        raise CouplingSetupError(
+            "only existing spheres can be coupled to the fluid (FoamCoupling reads every body as "
+            "a Sphere); refused: " + ", ".join(bad))
+    return ids
+
+
+def couple(ids, label="fc", insert=True):
+    """Create the FoamCoupling engine for the spheres ``ids`` and return it.
+
+    Always point mode (``isGaussianInterp`` is an uninitialised bool in this yade build and must
+    be set), serial mode (``couplingModeParallel=False``). With ``insert`` the engine goes into
+    ``O.engines`` right before the NewtonIntegrator (after the contact forces), which is where
+    its forces must be added. The exchange interval follows the fluid's dt
+    (``fc.dataExchangeInterval`` = floor(fluid dt / O.dt), read-only)."""
+    global _coupling
+    if _MPI is None:
+        raise CouplingSetupError("call attach.init_mpi() before attach.couple()")
+    from yade import O
+    from yade.wrapper import FoamCoupling, NewtonIntegrator
+    ids = check_spheres(ids)
+    fc = FoamCoupling(label=label)
+    fc.isGaussianInterp = False
+    fc.couplingModeParallel = False
+    fc.setNumParticles(len(ids))
+    fc.setIdList(ids)
+    if insert:
+        engines = list(O.engines)
+        pos = [k for k, e in enumerate(engines) if isinstance(e, NewtonIntegrator)]
+        if not pos:
+            raise CouplingSetupError("O.engines has no NewtonIntegrator: set up the engines "
+                                     "before attach.couple() (or pass insert=False)")
+        engines.insert(pos[0], fc)
+        O.engines = engines
+    _coupling = fc
+    return fc
+
+
+def set_bodies(ids, fc=None):
+    """Change the coupled list (spheres only). The size is re-broadcast every exchange, so this is
+    safe only when the next FoamCoupling action is an exchange: O.iter % dataExchangeInterval
+    == 0 (between O.run() calls, or from a PyRunner placed before the engine). Before erasing a
+    body from O.bodies, take it out of the list first."""
+    fc = fc or _coupling
+    if fc is None:
+        raise CouplingSetupError("no FoamCoupling: call attach.couple() first")
+    from yade import O
+    ids = check_spheres(ids)
+    interval = max(1, int(fc.dataExchangeInterval))
+    if O.iter % interval != 0:
+        raise CouplingSetupError(
+            "set_bodies at iteration %d is not an exchange step (interval %d): YADE would apply "
+            "the old forces to the new list until the next exchange" % (O.iter, interval))
+    fc.setNumParticles(len(ids))
+    fc.setIdList(ids)
+
+
+def finish(code=0):
+    """End the coupled run cleanly and exit YADE with ``code`` (does not return).
+
+    Broadcasts sz = -1 (the peer's unambiguous terminate; fc.killMPI() sends 10, which looks like
+    a 10-body exchange), MPI_Finalize, then os._exit: leaving the script normally after the
+    finalize would abort in YADE's MPI epilogue."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if _MPI is not None and not _MPI.Is_finalized():
+        import numpy as np
+        _MPI.COMM_WORLD.Bcast(np.array([-1], dtype=np.intc), root=0)
+        _MPI.Finalize()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(int(code))
+
+
+def abort(msg, code=1):
+    """Print ``msg`` and exit YADE at once with a non-zero ``code`` (does not return). mpirun then
+    ends the fluid ranks too (they would otherwise wait for the next exchange)."""
+    _log("FATAL: " + str(msg))
+    sys.stdout.flush()
+    os._exit(int(code) or 1)
