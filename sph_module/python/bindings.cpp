@@ -127,6 +127,13 @@ PYBIND11_MODULE(_core, m) {
            py::call_guard<py::gil_scoped_release>(),
            "Advance to end_time [s] or max_steps steps; returns steps taken")
       .def("step", &Simulation::step, py::call_guard<py::gil_scoped_release>())
+      .def("begin_step", &Simulation::begin_step, py::call_guard<py::gil_scoped_release>(),
+           "first half of a step: kick and drift the liquid to t + dt")
+      .def("end_step", &Simulation::end_step, py::call_guard<py::gil_scoped_release>(),
+           "second half: rates at t + dt, kick, invariant checks, next dt")
+      .def("refresh_rates", &Simulation::refresh_rates, py::call_guard<py::gil_scoped_release>())
+      .def("set_time_step", &Simulation::set_time_step, py::arg("dt"),
+           "impose the next step [s]; refused above the stable limit")
       .def_property_readonly("time", &Simulation::time)
       .def_property_readonly("dt", &Simulation::dt)
       .def_property_readonly("step_count", &Simulation::step_count)

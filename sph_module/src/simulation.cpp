@@ -196,35 +196,40 @@ double Simulation::choose_dt() const {
   return std::min(bounds_.limit(config_.time.courant), config_.time.max_dt);
 }
 
-void Simulation::step() {
+void Simulation::begin_step() {
   ParticleArrays& p = particles_;
   const std::size_t n = p.count;
   const double dt = dt_, half = 0.5 * dt_;
+  step_dt_ = dt;
   const Domain& domain = config_.domain;
   {
     StageTimer t(stage_seconds_, "save_state");
     save_state();
   }
-  {
-    StageTimer t(stage_seconds_, "integrate");
+  StageTimer t(stage_seconds_, "integrate");
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      double* x = &p.position[3 * i];
-      double* v = &p.velocity[3 * i];
-      double* u = &viscous_velocity_[3 * i];
-      if (p.is_fluid(i)) {
-        const double* a = &p.acceleration[3 * i];
-        for (int k = 0; k < 3; ++k) {
-          v[k] += half * a[k];        // kick to v(n+1/2)
-          x[k] += dt * v[k];          // drift to x(n+1)
-          u[k] = v[k] + half * a[k];  // v(n+1) estimate for the viscous terms
-        }
-      } else {
-        for (int k = 0; k < 3; ++k) x[k] += dt * v[k];  // boundary: prescribed motion
+  for (std::size_t i = 0; i < n; ++i) {
+    double* x = &p.position[3 * i];
+    double* v = &p.velocity[3 * i];
+    double* u = &viscous_velocity_[3 * i];
+    if (p.is_fluid(i)) {
+      const double* a = &p.acceleration[3 * i];
+      for (int k = 0; k < 3; ++k) {
+        v[k] += half * a[k];        // kick to v(n+1/2)
+        x[k] += dt * v[k];          // drift to x(n+1)
+        u[k] = v[k] + half * a[k];  // v(n+1) estimate for the viscous terms
       }
-      domain.wrap(x);
+    } else {
+      for (int k = 0; k < 3; ++k) x[k] += dt * v[k];  // boundary: prescribed motion
     }
+    domain.wrap(x);
   }
+}
+
+void Simulation::end_step() {
+  ParticleArrays& p = particles_;
+  const std::size_t n = p.count;
+  const double dt = step_dt_, half = 0.5 * step_dt_;
   compute_rates();
   {
     StageTimer t(stage_seconds_, "integrate");
@@ -239,7 +244,7 @@ void Simulation::step() {
   std::string problem;
   {
     StageTimer t(stage_seconds_, "stability_check");
-    problem = check_stability(p, domain, config_.fluid, config_.limits);
+    problem = check_stability(p, config_.domain, config_.fluid, config_.limits);
   }
   if (!problem.empty()) {
     std::ostringstream os;
@@ -260,6 +265,20 @@ void Simulation::step() {
     }
   }
   dt_ = choose_dt();
+}
+
+void Simulation::refresh_rates() { compute_rates(); }
+
+void Simulation::set_time_step(double dt) {
+  std::string which;
+  const double limit = stable_limit(&which);
+  if (!(dt > 0.0)) throw_parameter("dt", dt, "must be > 0 s");
+  if (dt > limit) {
+    std::ostringstream os;
+    os << "above the stable limit " << limit << " s set by the " << which << " at t = " << time_ << " s";
+    throw_parameter("dt", dt, os.str());
+  }
+  dt_ = dt;
 }
 
 long Simulation::advance(double end_time, long max_steps) {

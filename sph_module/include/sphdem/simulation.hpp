@@ -49,7 +49,17 @@ class Simulation {
   // Advances until time >= end_time or max_steps steps were taken; returns steps taken. On an
   // instability the last good state is restored and InstabilityError is thrown.
   long advance(double end_time, long max_steps);
-  void step();
+  void step() { begin_step(); end_step(); }
+  // The step in two halves, for coupled runs: begin_step() kicks and drifts the liquid to t + dt;
+  // the DEM side may then update its state (external terms see it); end_step() evaluates the rates
+  // at t + dt, kicks, checks the invariants and chooses the next dt.
+  void begin_step();
+  void end_step();
+  // Re-evaluates density, pressure and accelerations at the current state (after an external term
+  // changed, e.g. new sphere positions before the first coupled step).
+  void refresh_rates();
+  // Imposes the next step size (a coupled run follows the DEM's step); refused above the stable limit.
+  void set_time_step(double dt);
 
   void add_external_term(std::shared_ptr<ExternalTerm> term);
   Diagnostics diagnostics() const;
@@ -83,6 +93,7 @@ class Simulation {
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
   TimeStepBounds bounds_;
   double time_ = 0.0, dt_ = 0.0;
+  double step_dt_ = 0.0;  // dt of the step begun by begin_step()
   long steps_ = 0;
   std::map<std::string, double> stage_seconds_;
   // Last good state, restored when a step breaks an invariant.
