@@ -26,6 +26,16 @@ def _overrides(pairs: list[str]) -> dict:
     return out
 
 
+def print_keys(schema: dict, prefix: str = "") -> None:
+    for key, spec in schema.items():
+        if isinstance(spec, dict):
+            print_keys(spec, f"{prefix}{key}.")
+            continue
+        default, text = spec
+        shown = "(required)" if default is scene_mod.REQUIRED else json.dumps(default)
+        print(f"{prefix + key:34s} {shown:22s} {text}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="sphdem", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -39,9 +49,13 @@ def main(argv=None) -> int:
     d.add_argument("--out", type=Path, default=Path("out/demo.h5"))
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
+    sub.add_parser("keys", help="list every scene key with its default and unit")
     args = ap.parse_args(argv)
 
     try:
+        if args.command == "keys":
+            print_keys(scene_mod.SCHEMA)
+            return 0
         if args.command == "check":
             print(json.dumps(scene_mod.load(args.scene), indent=2))
             return 0

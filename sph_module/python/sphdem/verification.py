@@ -1,0 +1,105 @@
+"""Verification cases as functions: each runs a study scene at a given resolution and returns its
+error against the reference, the cost, and (optionally) a plot. The tests call these at coarse
+settings; `python3 studies/validate.py` calls them at full settings and writes the table in
+docs/validation.md.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from sphdem import scene as scene_mod
+from sphdem.analysis import dam_break
+from sphdem.analysis.analytic import hydrostatic_pressure, poiseuille_startup
+from sphdem.analysis.probes import interpolate
+from sphdem.output import read_snapshots
+from sphdem.run import run_scene
+
+STUDIES = Path(__file__).resolve().parents[3] / "studies"
+
+
+def load(name: str, overrides: dict) -> dict:
+    return scene_mod.load(STUDIES / name / "scene.json", overrides)
+
+
+def _cost(result: dict) -> dict:
+    return {"wall_time_s": result["wall_time_s"], "steps": result["steps"],
+            "us_per_liquid_particle_step": result["us_per_liquid_particle_step"], "n_liquid": result["n_liquid"]}
+
+
+def poiseuille(layers: int, t_end: float, workdir: Path, plot: bool = False) -> dict:
+    """L2 velocity error of body-force driven Poiseuille flow, gap L = 1 mm resolved by `layers` particles."""
+    gap, force, nu = 1e-3, 2e-4, 1e-6
+    dx = gap / layers
+    side = 10 * dx  # periodic sides must hold 3 neighbour cells of 2h + skin
+    scene = load("poiseuille", {"liquid.particle_spacing": dx, "domain.hi": [side, side, gap],
+                                "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [side, side, gap]}}],
+                                "time.end": t_end, "output.snapshot_interval": t_end / 5})
+    out = Path(workdir) / f"poiseuille_{layers}.h5"
+    result = run_scene(scene, out, quiet=True)
+    snaps = read_snapshots(out)
+    errors = []
+    for snap in snaps[1:]:
+        exact = poiseuille_startup(snap["position"][:, 2], snap["time"], force, nu, gap)
+        errors.append(float(np.sqrt(((snap["velocity"][:, 0] - exact) ** 2).sum() / (exact ** 2).sum())))
+    summary = {"case": "poiseuille", "layers": layers, "t_end": t_end, "status": result["status"],
+               "l2_error": errors[-1], "l2_error_history": errors, **_cost(result)}
+    if plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        z = np.linspace(0, gap, 200)
+        for snap in snaps[1:]:
+            line, = ax.plot(poiseuille_startup(z, snap["time"], force, nu, gap) * 1e6, z * 1e3, "-")
+            ax.plot(snap["velocity"][::7, 0] * 1e6, snap["position"][::7, 2] * 1e3, ".", ms=3, color=line.get_color(),
+                    label=f"t = {snap['time']:.2f} s")
+        ax.set_xlabel("u_x [um/s]")
+        ax.set_ylabel("z [mm]")
+        ax.set_title(f"Poiseuille start-up, L/dx = {layers} (lines: series solution)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        summary["plot"] = str(Path(workdir) / f"poiseuille_{layers}.png")
+        fig.savefig(summary["plot"], dpi=120)
+        plt.close(fig)
+    return summary
+
+
+def hydrostatic(spacing: float, t_end: float, workdir: Path) -> dict:
+    """Probe pressure error on the tank axis against rho0 g (H - z), and the largest spurious speed."""
+    H, g, rho0 = 0.2, 9.81, 1000.0
+    scene = load("hydrostatic", {"liquid.particle_spacing": spacing, "time.end": t_end,
+                                 "liquid.hydrostatic_start": True, "output.snapshot_interval": 0})
+    out = Path(workdir) / f"hydrostatic_{spacing}.h5"
+    result = run_scene(scene, out, quiet=True)
+    h = scene["liquid"]["smoothing_length_factor"] * spacing
+    last = read_snapshots(out)[-1]
+    with h5py.File(out) as f:
+        mass = f["parameters"].attrs["particle_mass"]
+    # Probes on the tank axis, at least one kernel support (2h) from the floor and the free surface.
+    z = np.linspace(2 * h, H - 2 * h, 15)
+    probes = np.stack([np.full_like(z, 0.05), np.full_like(z, 0.05), z], axis=1)
+    p = interpolate(probes, last["position"], last["pressure"], mass / last["density"], h)
+    probe_error = np.abs(p - hydrostatic_pressure(z, H, rho0, g)) / (rho0 * g * H)
+    x = last["position"]
+    interior = np.all((x > 2 * h) & (x < np.array([0.1, 0.1, H]) - 2 * h), axis=1)
+    particle_error = np.abs(last["pressure"] - hydrostatic_pressure(x[:, 2], H, rho0, g))[interior] / (rho0 * g * H)
+    return {"case": "hydrostatic", "spacing": spacing, "t_end": t_end, "status": result["status"],
+            "probe_error_max": float(probe_error.max()), "particle_error_max": float(particle_error.max()),
+            "max_speed": float(np.linalg.norm(last["velocity"], axis=1).max()),
+            "speed_scale_sqrt_gH": math.sqrt(g * H), **_cost(result)}
+
+
+def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = True) -> dict:
+    """Surge front against Martin & Moyce (1952, 2.25 in column) up to t_end."""
+    scene = load("dam_break", {"liquid.particle_spacing": spacing, "time.end": t_end, "output.snapshot_interval": 0.01})
+    out = Path(workdir) / f"dam_break_{spacing}.h5"
+    result = run_scene(scene, out, quiet=True)
+    report = dam_break.report(out, scene, Path(workdir) / f"dam_break_{spacing}.png" if plot else None)
+    return {"case": "dam_break", "spacing": spacing, "t_end": t_end, "status": result["status"],
+            "front_max_abs_relative_error": report["max_abs_relative_error"],
+            "front_relative_error": report["relative_error"], "T": report["T"], "plot": report.get("plot"),
+            **_cost(result)}
