@@ -50,3 +50,11 @@ if(SPHDEM_YADE_EXECUTABLE AND SPHDEM_MPIRUN_EXECUTABLE AND EXISTS ${_protocol_ch
     TIMEOUT 90 LABELS "yade;mpi"
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 endif()
+
+# Python binding for the SPH fluid program (only inside the sphdem build, where pybind11 is found).
+if(NOT SPHDEM_YADE_PEER_STANDALONE AND TARGET pybind11::module)
+  pybind11_add_module(_yade_peer bind_peer.cpp)
+  target_link_libraries(_yade_peer PRIVATE sphdem_yade_peer)
+  set_target_properties(_yade_peer PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/sph_module/python/sphdem/yade)
+endif()

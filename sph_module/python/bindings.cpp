@@ -11,6 +11,7 @@
 
 namespace py = pybind11;
 using namespace sphdem;
+namespace sphdem::coupling { void bind_coupling(py::module_& m); }  // coupling/python/bind_coupling.cpp
 
 namespace {
 
@@ -134,10 +135,13 @@ PYBIND11_MODULE(_core, m) {
       .def("refresh_rates", &Simulation::refresh_rates, py::call_guard<py::gil_scoped_release>())
       .def("set_time_step", &Simulation::set_time_step, py::arg("dt"),
            "impose the next step [s]; refused above the stable limit")
+      .def_property_readonly("config", &Simulation::config, py::return_value_policy::reference_internal)
       .def_property_readonly("time", &Simulation::time)
       .def_property_readonly("dt", &Simulation::dt)
       .def_property_readonly("step_count", &Simulation::step_count)
       .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds(); })
+      .def("add_external_term", &Simulation::add_external_term, py::arg("term"),
+           py::call_guard<py::gil_scoped_release>(), "attach an ExternalTerm (e.g. SphDemCoupling); recomputes the rates")
       .def("stage_seconds", &Simulation::stage_seconds, "accumulated wall time per step stage [s]")
       .def("stable_limit", [](const Simulation& s) {
         std::string which;
@@ -191,4 +195,5 @@ PYBIND11_MODULE(_core, m) {
         auto& p = self.cast<Simulation&>().particles();
         return view(p.id, p.count, 1, self);
       });
+  sphdem::coupling::bind_coupling(m);  // SphDemCoupling, ExternalTerm (needs Domain, FluidModel, Simulation bound)
 }

@@ -40,9 +40,9 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
           grad[k] = 0.0;
           continue;
         }
-        const double r = std::sqrt(r2);
-        const double W = kernel.value(r);
-        grad[k] = kernel.derivative_over_r(r);
+        double W, F;
+        kernel.value_and_derivative_over_r(std::sqrt(r2), W, F);
+        grad[k] = F;
         rho_i += m[j] * W;
         if (k < mid[i]) rho[j] += m[i] * W;  // liquid half list: the partner gets its share too
       }

@@ -1,5 +1,6 @@
 // C++ unit tests of the SPH core's smallest pieces (kernel, EOS, pair-term antisymmetry, neighbour
 // list against brute force). Physics-level tests live in pytest.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -47,6 +48,14 @@ static void kernel_derivative_matches_finite_difference() {
   }
   CHECK(worst < 1e-6, "dW/dr differs from central difference by %.3g (relative to A/h)", worst);
   CHECK(k.value(1.0) == 0.0 && k.derivative(1.0) == 0.0, "kernel not zero at r = 2h");
+  double worst_fused = 0;
+  for (double r = 0.003; r < 1.0; r += 0.0071) {
+    double w, f;
+    k.value_and_derivative_over_r(r, w, f);
+    worst_fused = std::max({worst_fused, std::abs(w - k.value(r)) / k.norm,
+                            std::abs(f - k.derivative_over_r(r)) * r / k.grad_norm});
+  }
+  CHECK(worst_fused < 1e-13, "fused W, F differ from the separate ones by %.3g", worst_fused);
 }
 
 static void tait_round_trip() {

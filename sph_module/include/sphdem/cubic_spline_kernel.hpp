@@ -40,6 +40,22 @@ struct CubicSplineKernel {
     return 0.0;
   }
 
+  // W and (dW/dr)/r together, sharing q and the branch (the density loop needs both per pair).
+  void value_and_derivative_over_r(double r, double& w, double& f) const {
+    const double q = r * inv_h;
+    if (q < 1.0) {
+      w = norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q);
+      f = grad_norm * (-3.0 + 2.25 * q) * inv_h;  // (-3q + 2.25 q^2)/r with r = q h
+    } else if (q < 2.0) {
+      const double t = 2.0 - q;
+      w = norm * 0.25 * t * t * t;
+      f = grad_norm * (-0.75 * t * t) / r;
+    } else {
+      w = 0.0;
+      f = 0.0;
+    }
+  }
+
   // (dW/dr)/r, the factor that multiplies the separation vector. Finite at r -> 0 only for
   // r > 0; callers never pass a particle's own position (self pairs are excluded from lists).
   double derivative_over_r(double r) const { return derivative(r) / r; }

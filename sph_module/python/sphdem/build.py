@@ -101,6 +101,21 @@ def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float) -> np.nd
     return points + np.outer(compressed - s, up)
 
 
+def _outside_solids(points: np.ndarray, scene: dict) -> np.ndarray:
+    """Drops liquid lattice points inside a solid sphere (liquid and solids share the space between
+    spheres, so only the spheres' own volume is excluded)."""
+    from sphdem.solids import sphere_list
+
+    centres, radii = sphere_list(scene)
+    if len(radii) == 0:
+        return points
+    keep = np.ones(len(points), bool)
+    for c, r in zip(centres, radii):  # per sphere, on the points of its bounding box only
+        near = np.flatnonzero(np.all(np.abs(points - c) < r, axis=1))
+        keep[near[np.linalg.norm(points[near] - c, axis=1) < r]] = False
+    return points[keep]
+
+
 def engine_domain(scene: dict) -> tuple[list, list]:
     """The engine's box: the scene's domain grown on solid sides to hold the dummy layers."""
     dx = scene["liquid"]["particle_spacing"]
@@ -133,6 +148,7 @@ def make_particles(scene: dict) -> dict:
         raise SceneError("liquid.regions produce no particles inside the walls and domain "
                          f"(particle_spacing = {dx} m)")
 
+    liquid = _outside_solids(liquid, scene)
     if liq["hydrostatic_start"]:
         liquid = hydrostatic_compression(liquid, scene, dx)
     parts = [liquid]

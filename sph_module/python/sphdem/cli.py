@@ -13,7 +13,8 @@ REPO = Path(__file__).resolve().parents[3]
 DEMO_SCENE = REPO / "studies" / "dam_break" / "scene.json"
 
 
-def _overrides(pairs: list[str]) -> dict:
+def overrides_from(pairs: list[str]) -> dict:
+    """--set KEY=VALUE pairs as a dict; values are JSON where they parse, else strings."""
     out = {}
     for pair in pairs:
         if "=" not in pair:
@@ -47,6 +48,11 @@ def main(argv=None) -> int:
     r.add_argument("--quiet", action="store_true")
     d = sub.add_parser("demo", help="the default experiment at its small default size")
     d.add_argument("--out", type=Path, default=Path("out/demo.h5"))
+    cp = sub.add_parser("coupled", help="run a scene with solids: YADE (DEM) + the SPH fluid program over MPI")
+    cp.add_argument("scene", type=Path)
+    cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    cp.add_argument("--out", type=Path, required=True, help="HDF5 output of the fluid side")
+    cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
     sub.add_parser("keys", help="list every scene key with its default and unit")
@@ -59,10 +65,13 @@ def main(argv=None) -> int:
         if args.command == "check":
             print(json.dumps(scene_mod.load(args.scene), indent=2))
             return 0
+        if args.command == "coupled":
+            from sphdem.coupled_run import run_coupled_scene
+            return run_coupled_scene(args.scene, args.out, args.set, args.timeout)
         if args.command == "demo":
             from sphdem.analysis.dam_break import run_and_report
             return run_and_report(DEMO_SCENE, args.out)
-        scene = scene_mod.load(args.scene, _overrides(args.set))
+        scene = scene_mod.load(args.scene, overrides_from(args.set))
         result = run_scene(scene, args.out, quiet=args.quiet)
     except _core.ParameterError as err:
         print(f"sphdem: error: {err}", file=sys.stderr)

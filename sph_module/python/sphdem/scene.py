@@ -66,6 +66,21 @@ SCHEMA = {
         "snapshot_interval": (None, "particle snapshots [s]; default end/10; 0 = first and last only"),
         "progress_interval": (2.0, "wall-clock seconds between progress lines"),
     },
+    "solids": {
+        "density": (2500.0, "solid density [kg/m^3] (DEM mass = density x sphere volume)"),
+        "fixed": (False, "true: spheres are held in place by the DEM (porous block)"),
+        "spheres": ([], "list of {'center': [m], 'radius': m}"),
+        "lattices": ([], "list of {'lo', 'hi', 'spacing', 'radius'}: spheres on a cubic lattice in a box [m]"),
+    },
+    "coupling": {
+        "viscous_multiplier": ("calibrated", "k_visc multiplying the SPH-DEM viscous force; a number or "
+                                             "'calibrated' (studies/calibration/coupling.json)"),
+        "darcy_constant": ("calibrated", "C of eq 19 [m^2]; a number or 'calibrated'"),
+    },
+    "dem": {
+        "dt": (None, "DEM time step [s]; default: 0.2 x the fluid's stable step at t = 0"),
+        "threads": (1, "YADE OpenMP threads (-jN)"),
+    },
     "stability": {
         "max_density_ratio": (1.5, "rho/rho0 above which the run stops as unstable"),
         "max_mach": (1.0, "|v|/c0 above which the run stops as unstable"),
@@ -243,6 +258,31 @@ def validate(raw: dict) -> dict:
         out["snapshot_interval"] = t["end"] / 10
     out["series_interval"] = _number(out["series_interval"], "output.series_interval", positive=True, unit="s")
     out["snapshot_interval"] = _number(out["snapshot_interval"], "output.snapshot_interval", nonnegative=True, unit="s")
+    sol = s["solids"]
+    sol["density"] = _number(sol["density"], "solids.density", positive=True, unit="kg/m^3")
+    for k, sphere in enumerate(sol["spheres"]):
+        sphere = _fill(sphere, {"center": (REQUIRED, "[m]"), "radius": (REQUIRED, "[m]")}, f"solids.spheres[{k}]")
+        sol["spheres"][k] = {"center": _vector(sphere["center"], f"solids.spheres[{k}].center"),
+                             "radius": _number(sphere["radius"], f"solids.spheres[{k}].radius", positive=True, unit="m")}
+    for k, lat in enumerate(sol["lattices"]):
+        p = f"solids.lattices[{k}]"
+        lat = _fill(lat, {"lo": (REQUIRED, "[m]"), "hi": (REQUIRED, "[m]"), "spacing": (REQUIRED, "[m]"),
+                          "radius": (REQUIRED, "[m]")}, p)
+        lat = {"lo": _vector(lat["lo"], p + ".lo"), "hi": _vector(lat["hi"], p + ".hi"),
+               "spacing": _number(lat["spacing"], p + ".spacing", positive=True, unit="m"),
+               "radius": _number(lat["radius"], p + ".radius", positive=True, unit="m")}
+        if lat["radius"] > lat["spacing"] / 2:
+            raise SceneError(f"scene key '{p}.radius' = {lat['radius']}: must be <= spacing/2 = {lat['spacing'] / 2} "
+                             "(lattice spheres must not overlap)")
+        sol["lattices"][k] = lat
+    cp = s["coupling"]
+    for key in ("viscous_multiplier", "darcy_constant"):
+        if cp[key] != "calibrated":
+            cp[key] = _number(cp[key], f"coupling.{key}", nonnegative=True)
+    if s["dem"]["dt"] is not None:
+        s["dem"]["dt"] = _number(s["dem"]["dt"], "dem.dt", positive=True, unit="s")
+    if not isinstance(s["dem"]["threads"], int) or s["dem"]["threads"] < 1:
+        raise SceneError(f"scene key 'dem.threads' = {s['dem']['threads']!r}: must be an integer >= 1")
     st = s["stability"]
     st["max_density_ratio"] = _number(st["max_density_ratio"], "stability.max_density_ratio", positive=True)
     if st["max_density_ratio"] <= 1:

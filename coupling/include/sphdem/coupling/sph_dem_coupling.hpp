@@ -1,0 +1,143 @@
+// Two-way SPH-DEM coupling of Zhu, Wu & Yin (2021), sec 2.3, as an ExternalTerm of the SPH core. The solids
+// are spheres handed over by a DEM backend every step (positions, velocities, radii; SI); nothing here
+// knows which DEM code that is. Only liquid particles (ParticleKind::fluid) interact with spheres.
+//
+// Per step, at the positions of the core's compute_rates():
+//  add_density      eq 15: rho_i += sum_s m_s W(|x_i - X_s|), m_s = rho_l0 (4/3) pi R_s^3 (liquid mass of
+//                   the sphere's volume), and eq 20: Phi_i = solid part / (liquid part + solid part), the
+//                   liquid part being the density the core summed.
+//  add_acceleration each sphere's pressure P_s is the Shepard average sum_i P_i W_is / sum_i W_is of its
+//                   liquid neighbours (so a sphere in still liquid carries the hydrostatic pressure at
+//                   its centre), rho_s the inverse Tait law of P_s; a sphere without liquid neighbours
+//                   has P_s = 0, rho_s = rho_l0 and feels no force. For each liquid-sphere pair within 2h:
+//                     pressure, eq 6:  a_i += -m_s (P_i/rho_i^2 + P_s/rho_s^2) grad_i W_is
+//                     viscous, eq 7 in the Lo & Shao form the paper cites (eq 7 as printed omits u_is),
+//                     times lambda(Phi_i) of eqs 18-19 and the multiplier k_visc:
+//                       a_i += k_visc lambda 4 m_s nu (x_is . grad_i W_is) / ((rho_i + rho_s)(r^2 + 0.01 h^2))
+//                              (u_i - U_s)
+//                   and the sphere receives exactly -m_i times that contribution, so liquid + solids
+//                   conserve linear momentum to round-off. Torque is ignored, as in the paper.
+//  stable_time_step dt <= 0.5 / max_i beta_i, beta_i = sum_s |viscous coefficient of (u_i - U_s)|: the
+//                   explicit bound of the drag on the liquid side (the sphere side is the DEM's business).
+//
+// Neighbours: a linked-cell grid over the spheres (cells >= 2h), rebuilt in set_spheres(), queried once
+// per liquid particle in add_density(); W and (dW/dr)/r of every pair are cached for add_acceleration()
+// (same positions within one step). With no sphere within 2h of the liquid a step costs one box or
+// cell-mask test per liquid particle. Pairs are kept in liquid order and, transposed, in sphere order, so
+// sphere sums need no atomics and every result is bitwise independent of the thread count.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sphdem/cubic_spline_kernel.hpp"
+#include "sphdem/domain.hpp"
+#include "sphdem/external_term.hpp"
+#include "sphdem/fluid_model.hpp"
+#include "sphdem/particle_arrays.hpp"
+#include "sphdem/tait_eos.hpp"
+
+namespace sphdem::coupling {
+
+// SI throughout. The four liquid quantities have no default on purpose: they must match the liquid's
+// FluidModel (from_fluid() copies them), or the solids would see another kernel and another EOS.
+struct CouplingParameters {
+  double liquid_rest_density = 0.0;  // rho_l0 [kg/m^3] (eq 15 mass, Tait rest density)
+  double sound_speed = 0.0;          // c0 [m/s] of the Tait law that gives rho_s from P_s
+  double kinematic_viscosity = 0.0;  // nu [m^2/s] in eq 7 (0 switches the drag off)
+  double smoothing_length = 0.0;     // h [m]; cubic spline, support 2h, as the liquid
+  double darcy_constant = 0.0;       // C [m^2] of eq 19 (paper: 8.07e-7 with R = 0.5 m); 0 = lambda 1
+  double viscous_multiplier = 1.0;   // k_visc [-] (paper: ~3.08 for its settling sphere)
+  bool clamp_negative_pressure = true;  // P_s >= 0, as the liquid's clamp
+
+  // Throws ParameterError naming the parameter.
+  void validate() const;
+  // rho0, c0, nu, h and the pressure clamp of the liquid; C = 0, k_visc = 1.
+  static CouplingParameters from_fluid(const FluidModel& fluid);
+};
+
+class SphDemCoupling : public ExternalTerm {
+ public:
+  // domain: only its periodic axes matter (minimum-image separations, sphere positions wrapped); a
+  // periodic axis must be at least 4h long so a pair has one image within the support.
+  explicit SphDemCoupling(const CouplingParameters& parameters, const Domain& domain = Domain{});
+
+  std::string name() const override;
+  void add_density(const ParticleArrays& particles, double* density) override;
+  void add_acceleration(const ParticleArrays& particles, const double* viscous_velocity,
+                        double* acceleration) override;
+  double stable_time_step() const override { return stable_dt_; }
+
+  // The solids of this step: position and velocity 3 per sphere (xyz interleaved), radius 1 per sphere;
+  // SI. Copied; the grid is rebuilt here. Throws ParameterError for a non-finite value or radius <= 0.
+  void set_spheres(const double* position, const double* velocity, const double* radius, std::size_t count);
+  void set_domain(const Domain& domain);
+
+  const CouplingParameters& parameters() const { return params_; }
+  const Domain& domain() const { return domain_; }
+  std::size_t sphere_count() const { return radius_.size(); }
+  // Force of the liquid on each sphere from the last add_acceleration() [N], 3 per sphere.
+  const std::vector<double>& sphere_forces() const { return force_; }
+  // Phi (eq 20) per particle from the last add_density() [-]; 0 for boundary particles and liquid
+  // without a sphere within 2h. Sized to the particle count.
+  const std::vector<double>& solid_fraction() const { return phi_; }
+  // P_s [Pa] and rho_s [kg/m^3] of each sphere from the last add_acceleration().
+  const std::vector<double>& sphere_pressure() const { return sphere_pressure_; }
+  const std::vector<double>& sphere_density() const { return sphere_density_; }
+  // Liquid-sphere pairs within 2h found at the last add_density() (or add_acceleration() rebuild).
+  std::size_t pair_count() const { return pair_sphere_.size(); }
+
+ private:
+  struct ThreadPairs {
+    std::vector<std::int32_t> liquid_count;  // pairs of each touched liquid particle
+    std::vector<std::size_t> liquid;
+    std::vector<std::int32_t> sphere;
+    std::vector<double> w, f;
+  };
+
+  void build_grid();
+  void find_pairs(const ParticleArrays& particles);
+  void reset_solid_fraction(std::size_t count);
+  template <class Visit>
+  void for_each_candidate(const double* x, Visit&& visit) const;
+
+  CouplingParameters params_;
+  Domain domain_;
+  CubicSplineKernel kernel_;
+  TaitEquationOfState eos_;
+  double support2_;
+
+  // Spheres (positions wrapped on periodic axes) and their eq 15 masses.
+  std::vector<double> position_, velocity_, radius_, mass_;
+  std::vector<double> force_, sphere_pressure_, sphere_density_;
+
+  // Linked cells over the spheres; non-periodic axes span the spheres' bounding box.
+  double cell_origin_[3] = {0, 0, 0}, cell_width_[3] = {1, 1, 1}, inv_cell_width_[3] = {1, 1, 1};
+  double reach_lo_[3] = {0, 0, 0}, reach_hi_[3] = {0, 0, 0};  // sphere box +- 2h (non-periodic axes)
+  int cells_[3] = {0, 0, 0};
+  int reach_cells_[3] = {1, 1, 1};
+  bool all_cells_[3] = {false, false, false};
+  std::vector<std::int64_t> cell_start_;
+  std::vector<std::int32_t> cell_sphere_;      // sphere of each cell-sorted slot
+  std::vector<std::uint8_t> near_cell_;        // 1: a sphere lies within reach_cells_ of the cell
+  std::vector<double> sorted_position_;        // their positions, 3 per slot
+
+  // Pairs grouped by liquid particle (ascending index) and, transposed, by sphere.
+  std::vector<std::size_t> touched_;         // liquid particles with at least one sphere in range
+  std::vector<std::int64_t> touched_start_;  // their pairs: [touched_start_[t], touched_start_[t+1])
+  std::vector<std::size_t> pair_liquid_;
+  std::vector<std::int32_t> pair_sphere_;
+  std::vector<double> pair_w_, pair_f_;      // W and (dW/dr)/r
+  std::vector<double> pair_force_;           // force on the sphere [N], 3 per pair
+  std::vector<std::int64_t> sphere_start_;
+  std::vector<std::int64_t> sphere_pair_;
+  std::vector<ThreadPairs> thread_;
+
+  std::vector<double> phi_;
+  std::size_t pairs_for_count_ = 0;
+  bool pairs_valid_ = false;
+  double stable_dt_;
+};
+
+}  // namespace sphdem::coupling

@@ -1,0 +1,113 @@
+// Python binding of the SPH-DEM coupling, compiled into the sphdem._core module (bindings.cpp calls
+// bind_coupling(m) after it has bound Domain, FluidModel and Simulation). No physics here.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <optional>
+
+#include "sphdem/coupling/darcy.hpp"
+#include "sphdem/coupling/sph_dem_coupling.hpp"
+#include "sphdem/errors.hpp"
+#include "sphdem/external_term.hpp"
+#include "sphdem/simulation.hpp"
+
+namespace py = pybind11;
+
+namespace sphdem::coupling {
+
+namespace {
+
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+py::array_t<double> copy_rows(const std::vector<double>& data, std::size_t cols) {
+  const auto rows = py::ssize_t(cols ? data.size() / cols : 0), width = py::ssize_t(cols);
+  py::array_t<double> out = cols == 1 ? py::array_t<double>({rows}) : py::array_t<double>({rows, width});
+  std::copy(data.begin(), data.end(), out.mutable_data());
+  return out;
+}
+
+void check_rows(const DoubleArray& a, std::size_t rows, std::size_t cols, const char* name) {
+  const bool ok = cols == 1 ? (a.ndim() == 1 && std::size_t(a.shape(0)) == rows)
+                            : (a.ndim() == 2 && std::size_t(a.shape(0)) == rows && std::size_t(a.shape(1)) == cols);
+  if (!ok) {
+    std::string shape = "(";
+    for (py::ssize_t k = 0; k < a.ndim(); ++k) shape += (k ? ", " : "") + std::to_string(a.shape(k));
+    shape += a.ndim() == 1 ? ",)" : ")";
+    throw ParameterError(std::string("array '") + name + "' has shape " + shape + ", expected (" +
+                         std::to_string(rows) + (cols == 1 ? ",)" : ", " + std::to_string(cols) + ")"));
+  }
+}
+
+}  // namespace
+
+void bind_coupling(py::module_& m) {
+  m.def("solid_fraction", &solid_fraction, py::arg("liquid_part"), py::arg("solid_part"),
+        "eq 20: Phi = solid / (liquid + solid) of two kernel sums [kg/m^3]; 0 without solid part");
+  m.def("darcy_lambda", &darcy_lambda, py::arg("phi"), py::arg("darcy_constant"), py::arg("radius"),
+        "eq 19: 1 + C Phi^2 / ((1 - Phi)^3 R^2), Phi clamped to [0, 1 - 1e-6]; C [m^2], R [m]");
+  m.def("liquid_equivalent_mass", &liquid_equivalent_mass, py::arg("liquid_rest_density"), py::arg("radius"),
+        "eq 15 mass of a sphere: rho_l0 (4/3) pi R^3 [kg]");
+
+  py::class_<ExternalTerm, std::shared_ptr<ExternalTerm>>(m, "ExternalTerm",
+                                                           "Physics outside the SPH core (base class)")
+      .def_property_readonly("name", &ExternalTerm::name)
+      .def("stable_time_step", &ExternalTerm::stable_time_step, "the term's bound on the step [s] (inf: none)");
+
+  py::class_<CouplingParameters>(m, "CouplingParameters", "SPH-DEM coupling parameters (SI)")
+      .def(py::init<>())
+      .def_static("from_fluid", &CouplingParameters::from_fluid, py::arg("fluid"),
+                  "rho0, c0, nu, h and the pressure clamp of a FluidModel; C = 0, k_visc = 1")
+      .def_readwrite("liquid_rest_density", &CouplingParameters::liquid_rest_density, "rho_l0 [kg/m^3]")
+      .def_readwrite("sound_speed", &CouplingParameters::sound_speed, "c0 [m/s] (Tait law of the solids' pressure)")
+      .def_readwrite("kinematic_viscosity", &CouplingParameters::kinematic_viscosity, "nu [m^2/s]")
+      .def_readwrite("smoothing_length", &CouplingParameters::smoothing_length, "h [m]")
+      .def_readwrite("darcy_constant", &CouplingParameters::darcy_constant, "C [m^2] of eq 19")
+      .def_readwrite("viscous_multiplier", &CouplingParameters::viscous_multiplier, "k_visc [-]")
+      .def_readwrite("clamp_negative_pressure", &CouplingParameters::clamp_negative_pressure)
+      .def("validate", &CouplingParameters::validate);
+
+  py::class_<SphDemCoupling, ExternalTerm, std::shared_ptr<SphDemCoupling>>(
+      m, "SphDemCoupling", "Two-way SPH-DEM coupling (Zhu, Wu & Yin 2021, eqs 6, 7, 15, 18-20)")
+      .def(py::init([](const CouplingParameters& p, std::optional<Domain> domain) {
+             return std::make_shared<SphDemCoupling>(p, domain.value_or(Domain{}));
+           }),
+           py::arg("parameters"), py::arg("domain") = py::none(),
+           "domain: the Simulation's Domain (needed for periodic axes); attach() sets it itself")
+      .def("set_spheres",
+           [](SphDemCoupling& c, DoubleArray position, DoubleArray velocity, DoubleArray radius) {
+             if (radius.ndim() != 1) throw ParameterError("array 'radius' must be 1-D (n,)");
+             const std::size_t n = std::size_t(radius.shape(0));
+             check_rows(position, n, 3, "position");
+             check_rows(velocity, n, 3, "velocity");
+             c.set_spheres(position.data(), velocity.data(), radius.data(), n);
+           },
+           py::arg("position"), py::arg("velocity"), py::arg("radius"),
+           "the spheres of this step: position (n,3) [m], velocity (n,3) [m/s], radius (n,) [m]")
+      .def("attach",
+           [](std::shared_ptr<SphDemCoupling> c, Simulation& sim) {
+             c->set_domain(sim.config().domain);
+             py::gil_scoped_release release;
+             sim.add_external_term(c);
+           },
+           py::arg("simulation"),
+           "takes the Simulation's domain and adds this term to it (same as "
+           "sim.add_external_term(self) with domain=sim's domain); recomputes the rates")
+      .def("set_domain", &SphDemCoupling::set_domain, py::arg("domain"))
+      .def_property_readonly("domain", &SphDemCoupling::domain)
+      .def_property_readonly("parameters", &SphDemCoupling::parameters)
+      .def_property_readonly("sphere_count", &SphDemCoupling::sphere_count)
+      .def_property_readonly("pair_count", &SphDemCoupling::pair_count,
+                             "liquid-sphere pairs within 2h at the last evaluation")
+      .def_property_readonly("sphere_forces", [](const SphDemCoupling& c) { return copy_rows(c.sphere_forces(), 3); },
+                             "force of the liquid on each sphere [N], (n,3) copy")
+      .def_property_readonly("solid_fraction", [](const SphDemCoupling& c) { return copy_rows(c.solid_fraction(), 1); },
+                             "Phi of eq 20 per particle [-], (N,) copy; 0 away from spheres")
+      .def_property_readonly("sphere_pressure", [](const SphDemCoupling& c) { return copy_rows(c.sphere_pressure(), 1); },
+                             "P_s, Shepard average of the liquid neighbours [Pa], (n,) copy")
+      .def_property_readonly("sphere_density", [](const SphDemCoupling& c) { return copy_rows(c.sphere_density(), 1); },
+                             "rho_s = inverse Tait of P_s [kg/m^3], (n,) copy");
+}
+
+}  // namespace sphdem::coupling

@@ -1,0 +1,521 @@
+#include "sphdem/coupling/sph_dem_coupling.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <omp.h>
+
+#include "sphdem/coupling/darcy.hpp"
+#include "sphdem/errors.hpp"
+
+namespace sphdem::coupling {
+
+namespace {
+
+// The two pair factors of the core's pair_terms.hpp, written out here so the coupling does not follow
+// that header's calling conventions. F = (dW/dr)/r, so grad_i W_is = F x_is and x_is . grad_i W_is = F r^2.
+// eq 6: a_i += m_s * this * x_is
+inline double pressure_factor(double p_over_rho2_i, double p_over_rho2_s, double F) {
+  return -(p_over_rho2_i + p_over_rho2_s) * F;
+}
+// eq 7 (Lo & Shao form): a_i += m_s * this * (u_i - U_s)
+inline double laminar_viscosity_factor(double nu, double r2, double F, double inv_rho_sum, double inv_r2_eta2) {
+  return 4.0 * nu * (F * r2) * inv_rho_sum * inv_r2_eta2;
+}
+
+void require_finite_nonnegative(const std::string& name, double value, const std::string& unit) {
+  if (!(std::isfinite(value) && value >= 0.0)) throw_parameter(name, value, "must be finite and >= 0 " + unit);
+}
+
+void require_finite_positive(const std::string& name, double value, const std::string& unit) {
+  if (!(std::isfinite(value) && value > 0.0)) throw_parameter(name, value, "must be finite and > 0 " + unit);
+}
+
+}  // namespace
+
+void CouplingParameters::validate() const {
+  require_finite_positive("coupling.liquid_rest_density", liquid_rest_density, "kg/m^3");
+  require_finite_positive("coupling.sound_speed", sound_speed, "m/s");
+  require_finite_nonnegative("coupling.kinematic_viscosity", kinematic_viscosity, "m^2/s");
+  require_finite_positive("coupling.smoothing_length", smoothing_length, "m");
+  require_finite_nonnegative("coupling.darcy_constant", darcy_constant, "m^2 (C of eq 19)");
+  require_finite_nonnegative("coupling.viscous_multiplier", viscous_multiplier, "(k_visc)");
+}
+
+CouplingParameters CouplingParameters::from_fluid(const FluidModel& fluid) {
+  CouplingParameters p;
+  p.liquid_rest_density = fluid.rest_density;
+  p.sound_speed = fluid.sound_speed;
+  p.kinematic_viscosity = fluid.kinematic_viscosity;
+  p.smoothing_length = fluid.smoothing_length;
+  p.clamp_negative_pressure = fluid.clamp_negative_pressure;
+  return p;
+}
+
+SphDemCoupling::SphDemCoupling(const CouplingParameters& parameters, const Domain& domain)
+    : params_((parameters.validate(), parameters)),
+      kernel_(parameters.smoothing_length),
+      eos_{parameters.liquid_rest_density, parameters.sound_speed},
+      support2_(4.0 * parameters.smoothing_length * parameters.smoothing_length),
+      stable_dt_(std::numeric_limits<double>::infinity()) {
+  eos_.clamp_negative = params_.clamp_negative_pressure;
+  set_domain(domain);
+}
+
+std::string SphDemCoupling::name() const {
+  return "SPH-DEM coupling drag bound 0.5/max_i sum_s |c_visc| (eqs 7, 18-19)";
+}
+
+void SphDemCoupling::set_domain(const Domain& domain) {
+  const double support = kernel_.support_radius();
+  for (int a = 0; a < 3; ++a) {
+    if (!domain.periodic[a]) continue;
+    if (!(domain.length(a) >= 2.0 * support)) {
+      std::ostringstream os;
+      os << "periodic axis " << a << " must be at least 4h = " << 2.0 * support
+         << " m long for the liquid-sphere minimum image";
+      throw_parameter("domain length", domain.length(a), os.str());
+    }
+  }
+  domain_ = domain;
+  for (std::size_t s = 0; s < radius_.size(); ++s) domain_.wrap(&position_[3 * s]);
+  build_grid();
+}
+
+void SphDemCoupling::set_spheres(const double* position, const double* velocity, const double* radius,
+                                 std::size_t count) {
+  if (count > std::size_t(std::numeric_limits<std::int32_t>::max()))
+    throw_parameter("sphere count", count, "must fit a 32-bit index");
+  for (std::size_t s = 0; s < count; ++s) {
+    if (!(std::isfinite(radius[s]) && radius[s] > 0.0))
+      throw_parameter("radius of sphere " + std::to_string(s), radius[s], "must be finite and > 0 m");
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(position[3 * s + a]))
+        throw_parameter("position of sphere " + std::to_string(s), position[3 * s + a], "must be finite");
+      if (!std::isfinite(velocity[3 * s + a]))
+        throw_parameter("velocity of sphere " + std::to_string(s), velocity[3 * s + a], "must be finite");
+    }
+  }
+  position_.assign(position, position + 3 * count);
+  velocity_.assign(velocity, velocity + 3 * count);
+  radius_.assign(radius, radius + count);
+  mass_.resize(count);
+  for (std::size_t s = 0; s < count; ++s) {
+    mass_[s] = liquid_equivalent_mass(params_.liquid_rest_density, radius_[s]);
+    domain_.wrap(&position_[3 * s]);
+  }
+  force_.assign(3 * count, 0.0);
+  sphere_pressure_.assign(count, 0.0);
+  sphere_density_.assign(count, params_.liquid_rest_density);
+  pairs_valid_ = false;  // cached pairs belong to the previous sphere positions
+  build_grid();
+}
+
+namespace {
+// Distance from x to the interval [lo, lo + w] (0 inside).
+inline double gap(double x, double lo, double w) { return std::max(0.0, std::max(lo - x, x - (lo + w))); }
+inline long wrap_index(long k, long n) { return ((k % n) + n) % n; }
+}  // namespace
+
+// Linked cells at least 2h wide: a liquid particle's candidates are the cells within reach_cells_ =
+// ceil(2h / width) (normally 1) of its own, rows farther than 2h skipped. Periodic axes tile the
+// domain; the others span the spheres' bounding box. Sparse spheres get wider cells, so the grid stays
+// O(spheres); near_cell_ marks the cells that have a sphere within reach, so a liquid particle in an
+// empty neighbourhood costs one lookup.
+void SphDemCoupling::build_grid() {
+  const std::size_t ns = radius_.size();
+  cell_start_.clear();
+  cell_sphere_.clear();
+  sorted_position_.clear();
+  for (int a = 0; a < 3; ++a) cells_[a] = 0;
+  if (ns == 0) return;
+  const double support = kernel_.support_radius();
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::numeric_limits<double>::infinity();
+    hi[a] = -lo[a];
+  }
+  for (std::size_t s = 0; s < ns; ++s)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], position_[3 * s + a]);
+      hi[a] = std::max(hi[a], position_[3 * s + a]);
+    }
+  const double max_cells = std::max(4096.0, 8.0 * double(ns));
+  double width = support;  // measured: 2h beats h-wide cells with trimmed runs (row overhead)
+  double n[3];
+  for (;;) {
+    double total = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      if (domain_.periodic[a])
+        n[a] = std::max(1.0, std::floor(domain_.length(a) / width));
+      else
+        n[a] = std::floor((hi[a] - lo[a]) / width) + 1.0;
+      total *= n[a];
+    }
+    if (total <= max_cells) break;
+    width *= 2.0;
+  }
+  for (int a = 0; a < 3; ++a) {
+    cells_[a] = int(n[a]);
+    if (domain_.periodic[a]) {
+      cell_origin_[a] = domain_.lo[a];
+      cell_width_[a] = domain_.length(a) / n[a];
+    } else {
+      cell_origin_[a] = lo[a];
+      cell_width_[a] = width;
+      reach_lo_[a] = lo[a] - support;
+      reach_hi_[a] = hi[a] + support;
+    }
+    inv_cell_width_[a] = 1.0 / cell_width_[a];
+    reach_cells_[a] = int(std::ceil(support / cell_width_[a] * (1.0 - 1e-12)));
+    // A periodic axis too short for 2 reach + 1 distinct cells is searched whole.
+    all_cells_[a] = domain_.periodic[a] && 2 * reach_cells_[a] + 1 > cells_[a];
+  }
+  const std::size_t total = std::size_t(cells_[0]) * cells_[1] * cells_[2];
+  std::vector<std::int64_t> cell_of(ns);
+  cell_start_.assign(total + 1, 0);
+  for (std::size_t s = 0; s < ns; ++s) {
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+      c[a] = int(std::floor((position_[3 * s + a] - cell_origin_[a]) * inv_cell_width_[a]));
+      c[a] = std::min(std::max(c[a], 0), cells_[a] - 1);  // wrapped positions may round onto hi
+    }
+    cell_of[s] = (std::int64_t(c[2]) * cells_[1] + c[1]) * cells_[0] + c[0];
+    ++cell_start_[cell_of[s] + 1];
+  }
+  for (std::size_t c = 0; c < total; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_sphere_.resize(ns);
+  sorted_position_.resize(3 * ns);
+  std::vector<std::int64_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const std::int64_t slot = cursor[cell_of[s]]++;
+    cell_sphere_[slot] = std::int32_t(s);
+    for (int a = 0; a < 3; ++a) sorted_position_[3 * slot + a] = position_[3 * s + a];
+  }
+  near_cell_.assign(total, 0);
+  for (long cz = 0; cz < cells_[2]; ++cz)
+    for (long cy = 0; cy < cells_[1]; ++cy)
+      for (long cx = 0; cx < cells_[0]; ++cx) {
+        const std::int64_t cell = (std::int64_t(cz) * cells_[1] + cy) * cells_[0] + cx;
+        if (cell_start_[cell] == cell_start_[cell + 1]) continue;
+        const long c[3] = {cx, cy, cz};
+        long lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+          if (all_cells_[a]) {
+            lo[a] = 0;
+            hi[a] = cells_[a] - 1;
+          } else {
+            lo[a] = c[a] - reach_cells_[a];
+            hi[a] = c[a] + reach_cells_[a];
+            if (!domain_.periodic[a]) {
+              lo[a] = std::max(lo[a], 0L);
+              hi[a] = std::min(hi[a], long(cells_[a]) - 1);
+            }
+          }
+        }
+        for (long kz = lo[2]; kz <= hi[2]; ++kz)
+          for (long ky = lo[1]; ky <= hi[1]; ++ky)
+            for (long kx = lo[0]; kx <= hi[0]; ++kx) {
+              const long w[3] = {domain_.periodic[0] ? wrap_index(kx, cells_[0]) : kx,
+                                 domain_.periodic[1] ? wrap_index(ky, cells_[1]) : ky,
+                                 domain_.periodic[2] ? wrap_index(kz, cells_[2]) : kz};
+              near_cell_[(std::int64_t(w[2]) * cells_[1] + w[1]) * cells_[0] + w[0]] = 1;
+            }
+      }
+}
+
+// Calls visit(begin, end) for contiguous ranges of cell-sorted slots that hold, once each, every sphere
+// that can lie within 2h of x: per (y, z) row of cells the x-run is contiguous in memory (two runs
+// where a periodic x wraps). Rows and x-cells whose distance to x is at least 2h are skipped; the
+// geometry uses unwrapped cell offsets from x's own cell, so periodic images come out right.
+template <class Visit>
+void SphDemCoupling::for_each_candidate(const double* x, Visit&& visit) const {
+  const double s2 = support2_;
+  double xw[3];
+  long c[3];
+  for (int a = 0; a < 3; ++a) {
+    xw[a] = x[a];
+    if (domain_.periodic[a]) {
+      const double L = domain_.length(a);
+      xw[a] -= L * std::floor((xw[a] - domain_.lo[a]) / L);
+    } else if (x[a] < reach_lo_[a] || x[a] > reach_hi_[a]) {
+      return;
+    }
+    c[a] = long(std::floor((xw[a] - cell_origin_[a]) * inv_cell_width_[a]));
+  }
+  if (c[0] >= 0 && c[0] < cells_[0] && c[1] >= 0 && c[1] < cells_[1] && c[2] >= 0 && c[2] < cells_[2] &&
+      !near_cell_[(std::int64_t(c[2]) * cells_[1] + c[1]) * cells_[0] + c[0]])
+    return;  // no sphere within reach of this cell
+  auto axis_range = [&](int a, long& k0, long& k1) {
+    if (all_cells_[a]) {
+      k0 = 0;
+      k1 = cells_[a] - 1;
+    } else {
+      k0 = c[a] - reach_cells_[a];
+      k1 = c[a] + reach_cells_[a];
+      if (!domain_.periodic[a]) {
+        k0 = std::max(k0, 0L);
+        k1 = std::min(k1, long(cells_[a]) - 1);
+      }
+    }
+  };
+  // Gap from x to cell k (unwrapped) along axis a; 0 when the whole periodic axis is searched.
+  auto axis_gap = [&](int a, long k) {
+    return all_cells_[a] ? 0.0 : gap(xw[a], cell_origin_[a] + double(k) * cell_width_[a], cell_width_[a]);
+  };
+  auto cell_index = [&](int a, long k) { return domain_.periodic[a] ? wrap_index(k, cells_[a]) : k; };
+
+  long z0, z1, y0, y1, x0, x1;
+  axis_range(2, z0, z1);
+  axis_range(1, y0, y1);
+  axis_range(0, x0, x1);
+  for (long kz = z0; kz <= z1; ++kz) {
+    const double gz = axis_gap(2, kz), rz = s2 - gz * gz;
+    if (rz <= 0.0) continue;
+    const long cz = cell_index(2, kz);
+    for (long ky = y0; ky <= y1; ++ky) {
+      const double gy = axis_gap(1, ky), ryz = rz - gy * gy;
+      if (ryz <= 0.0) continue;
+      const std::int64_t row = (std::int64_t(cz) * cells_[1] + cell_index(1, ky)) * cells_[0];
+      long a0 = x0, a1 = x1;
+      if (reach_cells_[0] > 1 && !all_cells_[0]) {  // trim the x-run to cells within sqrt(s^2 - gy^2 - gz^2)
+        const double rho = std::sqrt(ryz);
+        a0 = std::max(a0, long(std::floor((xw[0] - rho - cell_origin_[0]) * inv_cell_width_[0])));
+        a1 = std::min(a1, long(std::floor((xw[0] + rho - cell_origin_[0]) * inv_cell_width_[0])));
+        if (a0 > a1) continue;
+      }
+      const long w0 = cell_index(0, a0), w1 = cell_index(0, a1);
+      if (w0 <= w1) {
+        const std::int64_t b = cell_start_[row + w0], e = cell_start_[row + w1 + 1];
+        if (b < e) visit(b, e);
+      } else {  // the run wraps around a periodic x
+        std::int64_t b = cell_start_[row + w0], e = cell_start_[row + cells_[0]];
+        if (b < e) visit(b, e);
+        b = cell_start_[row];
+        e = cell_start_[row + w1 + 1];
+        if (b < e) visit(b, e);
+      }
+    }
+  }
+}
+
+void SphDemCoupling::reset_solid_fraction(std::size_t count) {
+  if (phi_.size() != count) {
+    phi_.assign(count, 0.0);
+  } else {
+    for (std::size_t i : touched_) phi_[i] = 0.0;  // only entries the last step set
+  }
+}
+
+// All liquid-sphere pairs within 2h, grouped by liquid particle in ascending order (static schedule:
+// thread t owns the t-th contiguous block, so concatenating in thread order keeps the order), then
+// transposed by sphere. Both orders are independent of the thread count, so results are reproducible.
+void SphDemCoupling::find_pairs(const ParticleArrays& p) {
+  touched_.clear();
+  touched_start_.assign(1, 0);
+  pair_liquid_.clear();
+  pair_sphere_.clear();
+  pair_w_.clear();
+  pair_f_.clear();
+  const std::size_t ns = radius_.size();
+  sphere_start_.assign(ns + 1, 0);
+  sphere_pair_.clear();
+  pairs_for_count_ = p.count;
+  pairs_valid_ = true;
+  if (ns == 0 || p.count == 0) return;
+
+  const std::size_t n = p.count;
+  const double* x = p.position.data();
+  const bool any_periodic = domain_.periodic[0] || domain_.periodic[1] || domain_.periodic[2];
+  thread_.resize(std::max(1, omp_get_max_threads()));
+  for (auto& t : thread_) {
+    t.liquid_count.clear();
+    t.liquid.clear();
+    t.sphere.clear();
+    t.w.clear();
+    t.f.clear();
+  }
+  std::vector<std::size_t> touched_base, pair_base;
+#pragma omp parallel if (n > 2048)
+  {
+    const int tid = omp_get_thread_num(), nt = omp_get_num_threads();
+    ThreadPairs& buf = thread_[tid];
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!p.is_fluid(i)) continue;
+      const double* xi = x + 3 * i;
+      std::int32_t found = 0;
+      for_each_candidate(xi, [&](std::int64_t begin, std::int64_t end) {
+        for (std::int64_t slot = begin; slot < end; ++slot) {
+          const double* Xs = &sorted_position_[3 * slot];
+          double d0 = xi[0] - Xs[0], d1 = xi[1] - Xs[1], d2 = xi[2] - Xs[2];
+          if (any_periodic) {
+            d0 = domain_.separation(0, d0);
+            d1 = domain_.separation(1, d1);
+            d2 = domain_.separation(2, d2);
+          }
+          const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
+          if (r2 >= support2_) continue;
+          const double r = std::sqrt(r2);
+          buf.sphere.push_back(cell_sphere_[slot]);
+          buf.w.push_back(kernel_.value(r));
+          // (dW/dr)/r -> -3 A/h^2 as r -> 0; it multiplies x_is = 0 there, any finite value will do.
+          buf.f.push_back(r > 0.0 ? kernel_.derivative_over_r(r) : -3.0 * kernel_.grad_norm * kernel_.inv_h);
+          ++found;
+        }
+      });
+      if (found) {
+        buf.liquid.push_back(i);
+        buf.liquid_count.push_back(found);
+      }
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      touched_base.assign(nt + 1, 0);
+      pair_base.assign(nt + 1, 0);
+      for (int t = 0; t < nt; ++t) {
+        touched_base[t + 1] = touched_base[t] + thread_[t].liquid.size();
+        pair_base[t + 1] = pair_base[t] + thread_[t].sphere.size();
+      }
+      touched_.resize(touched_base[nt]);
+      touched_start_.resize(touched_base[nt] + 1);
+      touched_start_[touched_base[nt]] = std::int64_t(pair_base[nt]);
+      pair_liquid_.resize(pair_base[nt]);
+      pair_sphere_.resize(pair_base[nt]);
+      pair_w_.resize(pair_base[nt]);
+      pair_f_.resize(pair_base[nt]);
+    }
+    std::size_t k = pair_base[tid];
+    for (std::size_t j = 0; j < buf.liquid.size(); ++j) {
+      const std::size_t t = touched_base[tid] + j;
+      touched_[t] = buf.liquid[j];
+      touched_start_[t] = std::int64_t(k);
+      for (std::int32_t c = 0; c < buf.liquid_count[j]; ++c) pair_liquid_[k++] = buf.liquid[j];
+    }
+    std::copy(buf.sphere.begin(), buf.sphere.end(), pair_sphere_.begin() + pair_base[tid]);
+    std::copy(buf.w.begin(), buf.w.end(), pair_w_.begin() + pair_base[tid]);
+    std::copy(buf.f.begin(), buf.f.end(), pair_f_.begin() + pair_base[tid]);
+  }
+
+  const std::size_t np = pair_sphere_.size();
+  for (std::size_t k = 0; k < np; ++k) ++sphere_start_[pair_sphere_[k] + 1];
+  for (std::size_t s = 0; s < ns; ++s) sphere_start_[s + 1] += sphere_start_[s];
+  sphere_pair_.resize(np);
+  std::vector<std::int64_t> cursor(sphere_start_.begin(), sphere_start_.end() - 1);
+  for (std::size_t k = 0; k < np; ++k) sphere_pair_[cursor[pair_sphere_[k]]++] = std::int64_t(k);
+}
+
+void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
+  reset_solid_fraction(p.count);
+  find_pairs(p);
+  const std::size_t nt = touched_.size();
+  const double* m = mass_.data();
+#pragma omp parallel for schedule(static) if (nt > 1024)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    double solid = 0.0;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) solid += m[pair_sphere_[k]] * pair_w_[k];
+    phi_[i] = coupling::solid_fraction(density[i], solid);  // eq 20: liquid part = the core's summation
+    density[i] += solid;                                    // eq 15
+  }
+}
+
+void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvis, double* acc) {
+  const std::size_t ns = radius_.size();
+  std::fill(force_.begin(), force_.end(), 0.0);
+  stable_dt_ = std::numeric_limits<double>::infinity();
+  if (ns == 0) return;
+  if (!pairs_valid_ || pairs_for_count_ != p.count) {
+    // Called without add_density at these positions (spheres reset in between): find the pairs again.
+    // The density already holds the solid part, so Phi = solid part / density (eq 20).
+    reset_solid_fraction(p.count);
+    find_pairs(p);
+    const std::size_t nt = touched_.size();
+#pragma omp parallel for schedule(static) if (nt > 1024)
+    for (std::size_t t = 0; t < nt; ++t) {
+      double solid = 0.0;
+      for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k)
+        solid += mass_[pair_sphere_[k]] * pair_w_[k];
+      const std::size_t i = touched_[t];
+      phi_[i] = coupling::solid_fraction(p.density[i] - solid, solid);
+    }
+  }
+
+  // Sphere pressure: Shepard average of the liquid neighbours' pressure; density by inverse Tait.
+  std::vector<double> p_over_rho2(ns, 0.0);
+#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    double sum_w = 0.0, sum_pw = 0.0;
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      sum_w += pair_w_[k];
+      sum_pw += pair_w_[k] * p.pressure[pair_liquid_[k]];
+    }
+    double ps = 0.0, rhos = params_.liquid_rest_density;
+    if (sum_w > 0.0) {
+      ps = sum_pw / sum_w;
+      if (params_.clamp_negative_pressure) ps = std::max(ps, 0.0);
+      // Liquid pressures are >= -B (Tait), so is their average: the base stays > 0; guard round-off.
+      rhos = params_.liquid_rest_density * std::pow(std::max(ps / eos_.stiffness() + 1.0, 1e-12), 1.0 / eos_.gamma);
+    }
+    sphere_pressure_[s] = ps;
+    sphere_density_[s] = rhos;
+    p_over_rho2[s] = ps / (rhos * rhos);
+  }
+
+  // Liquid side: pair accelerations, and minus m_i times each onto its pair slot for the sphere.
+  const std::size_t nt = touched_.size();
+  pair_force_.resize(3 * pair_sphere_.size());
+  const double h = params_.smoothing_length, eta2 = 0.01 * h * h;
+  const double nu = params_.kinematic_viscosity, C = params_.darcy_constant, kv = params_.viscous_multiplier;
+  const double* x = p.position.data();
+  double max_beta = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_beta) if (nt > 512)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    const double rho_i = p.density[i], mi = p.mass[i];
+    const double pi_over_rho2 = p.pressure[i] / (rho_i * rho_i);
+    const double phi = phi_[i];
+    const double* xi = x + 3 * i;
+    const double* ui = uvis + 3 * i;
+    double sum_a[3] = {0, 0, 0}, beta = 0.0;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      const std::int32_t s = pair_sphere_[k];
+      const double F = pair_f_[k], ms = mass_[s];
+      double d[3], r2 = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        d[a] = domain_.separation(a, xi[a] - position_[3 * s + a]);
+        r2 += d[a] * d[a];
+      }
+      const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
+      const double cv = kv * darcy_lambda(phi, C, radius_[s]) * ms *
+                        laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]), 1.0 / (r2 + eta2));
+      beta += std::abs(cv);
+      double* fk = &pair_force_[3 * k];
+      for (int a = 0; a < 3; ++a) {
+        const double ak = cp * d[a] + cv * (ui[a] - velocity_[3 * s + a]);
+        sum_a[a] += ak;
+        fk[a] = -mi * ak;
+      }
+    }
+    for (int a = 0; a < 3; ++a) acc[3 * i + a] += sum_a[a];
+    max_beta = std::max(max_beta, beta);
+  }
+
+#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    double f[3] = {0, 0, 0};
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const double* fk = &pair_force_[3 * sphere_pair_[q]];
+      for (int a = 0; a < 3; ++a) f[a] += fk[a];
+    }
+    for (int a = 0; a < 3; ++a) force_[3 * s + a] = f[a];
+  }
+  if (max_beta > 0.0) stable_dt_ = 0.5 / max_beta;
+  pairs_valid_ = false;  // the next call at other positions must not reuse these pairs
+}
+
+}  // namespace sphdem::coupling

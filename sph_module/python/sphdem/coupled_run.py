@@ -1,0 +1,46 @@
+"""`python3 -m sphdem coupled SCENE.json`: one command that starts YADE and the SPH fluid program side
+by side (MPI MPMD) with thread and binding settings that suit a small machine."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from sphdem import scene as scene_mod
+from sphdem.yade.launcher import build_command, mpi_env
+
+REPO = Path(__file__).resolve().parents[3]
+YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
+
+
+def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: int,
+                    silence_timeout: float = 60.0) -> list[str]:
+    set_args = [a for s in sets for a in ("--set", s)]
+    fluid = [sys.executable, "-m", "sphdem.yade.fluid", str(scene_path), "--out", str(out),
+             "--silence-timeout", str(silence_timeout), *set_args]
+    # The fluid program uses one OpenMP thread when YADE runs with two, so that the two processes
+    # never ask for more cores than the machine has (oversubscription slows coupled runs 100-fold).
+    export = {"OMP_NUM_THREADS": "1" if dem_threads > 1 else "2"}
+    return build_command(YADE_SCRIPT, fluid, [str(scene_path), *set_args], yade_threads=dem_threads, export=export)
+
+
+def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None) -> int:
+    scene = scene_mod.load(scene_path, _overrides(sets))  # fail here, before MPI starts, on a bad scene
+    if not scene["solids"]["spheres"] and not scene["solids"]["lattices"]:
+        raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
+                                   "`sphdem run` instead")
+    if scene["dem"]["dt"] is None:
+        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"])
+    print("[sphdem] " + " ".join(cmd), flush=True)
+    try:
+        return subprocess.run(cmd, env=mpi_env(), timeout=timeout_s, cwd=REPO).returncode
+    except subprocess.TimeoutExpired:
+        print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
+        return 124
+
+
+def _overrides(sets):
+    from sphdem.cli import overrides_from
+    return overrides_from(sets)

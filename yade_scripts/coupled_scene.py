@@ -1,0 +1,51 @@
+# YADE side of a coupled run: builds the solids of an sphdem scene (the same JSON the fluid side
+# reads), couples them through FoamCoupling and runs to the scene's end time.
+#
+#   Started by `python3 -m sphdem coupled SCENE.json` (never by hand: it needs the fluid peer).
+#   Arguments: SCENE.json [--set key=value ...] (the same overrides the fluid side got)
+import json
+import math
+import sys
+
+from sphdem import scene as scene_mod
+from sphdem.cli import overrides_from
+from sphdem.solids import sphere_list
+from sphdem.yade import attach
+
+from yade import O, utils
+from yade.wrapper import (ForceResetter, FrictMat, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,
+                          Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys,
+                          Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator)
+
+attach.init_mpi()
+args = sys.argv[1:]
+scene_path = args[0]
+sets = [args[i + 1] for i, a in enumerate(args) if a == "--set"]
+try:
+    scene = scene_mod.load(scene_path, overrides_from(sets))
+    centres, radii = sphere_list(scene)
+    if len(radii) == 0:
+        raise scene_mod.SceneError("the scene has no solids: nothing to couple")
+    if scene["dem"]["dt"] is None:
+        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+except Exception as err:  # the fluid side validates the same scene; stop both with the message
+    attach.abort(f"coupled_scene.py: {err}")
+
+solid = scene["solids"]
+material = O.materials.append(FrictMat(density=solid["density"], young=1e7, poisson=0.3, frictionAngle=math.atan(0.5)))
+ids = [O.bodies.append(utils.sphere(tuple(c), r, material=material, fixed=solid["fixed"]))
+       for c, r in zip(centres.tolist(), radii.tolist())]
+O.engines = [
+    ForceResetter(),
+    InsertionSortCollider([Bo1_Sphere_Aabb()]),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                    [Law2_ScGeom_FrictPhys_CundallStrack()]),
+    NewtonIntegrator(gravity=tuple(scene["gravity"]), damping=0.0, label="newton"),
+]
+O.dt = scene["dem"]["dt"]
+attach.couple(ids)
+steps = int(math.ceil(scene["time"]["end"] / O.dt - 1e-9))
+print(f"[yade] {len(ids)} spheres ({'fixed' if solid['fixed'] else 'free'}), dt = {O.dt:.4g} s, {steps} steps",
+      file=sys.stderr, flush=True)
+O.run(steps, True)
+attach.finish()
