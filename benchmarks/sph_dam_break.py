@@ -4,10 +4,12 @@
 Reports wall time per liquid particle-step (our figure includes the dummy wall particles' cost),
 neighbours per particle counted the same way for both (full list within the 2h support), the surge
 front error against Martin & Moyce (1952), and the ratios. Both codes run on one core
-(OMP_NUM_THREADS=1, 1 MPI rank), one after the other, so machine load affects both alike.
+(OMP_NUM_THREADS=1, 1 MPI rank). Timing runs (a fixed number of steps) alternate between the codes
+and are repeated; the best of the repeats is reported, so a burst of load on the shared machine hits
+neither code alone. The full-length runs give the front error and the time to solution.
 
-  /usr/bin/python3 benchmarks/sph_dam_break.py                 # 8k full run + ~78k timing run
-  /usr/bin/python3 benchmarks/sph_dam_break.py --quick         # 8k, 300 steps each (a minute)
+  /usr/bin/python3 benchmarks/sph_dam_break.py                 # 8k and ~78k, timing + full 8k runs
+  /usr/bin/python3 benchmarks/sph_dam_break.py --quick         # 8k timing only (about a minute)
 Output: benchmarks/results/sph_dam_break.json
 """
 from __future__ import annotations
@@ -63,7 +65,6 @@ def run_ours(dx: float, t_end: float, max_steps: int | None, workdir: Path, thre
         cmp = dam_break.report(out, scene)
         result["front_max_abs_relative_error"] = cmp["max_abs_relative_error"]
         result["front_mean_abs_dZ"] = float(np.mean(np.abs(np.array(cmp["Z_simulated"]) - np.array(cmp["Z_reference"]))))
-        result["wall_s_to_t_end"] = wall
     return result
 
 
@@ -77,32 +78,46 @@ def run_liggghts(dx: float, t_end: float, max_steps: int | None) -> dict:
         mm = r["martin_moyce"]
         keep["front_mean_abs_dZ"] = mm["mean_abs_dZ"]
         keep["front_max_abs_relative_error"] = max(abs(z - ref) / ref for _, ref, z in mm["points"])
-        keep["wall_s_to_t_end"] = r["wall_s"]
     return keep
+
+
+def best_of(runs: list[dict]) -> dict:
+    best = min(runs, key=lambda r: r["us_per_liquid_particle_step"])
+    return {**best, "repeats_us_per_liquid_particle_step": [r["us_per_liquid_particle_step"] for r in runs]}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="8k particles, 300 steps each")
+    ap.add_argument("--quick", action="store_true", help="8k particles, timing runs only")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--timing-steps", type=int, default=300)
     ap.add_argument("--out", type=Path, default=HERE / "results" / "sph_dam_break.json")
     args = ap.parse_args(argv)
-    cases = [(0.01, 0.3, 300 if args.quick else None)]
-    if not args.quick:
-        cases.append((0.0046, 0.3, 200))  # ~78k liquid particles: timing only
+    spacings = [0.01] if args.quick else [0.01, 0.0046]  # ~8k and ~78k liquid particles
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for dx, t_end, max_steps in cases:
-            ours = run_ours(dx, t_end, max_steps, Path(tmp))
-            theirs = run_liggghts(dx, t_end, max_steps)
-            row = {"dx": dx, "sphdem": ours, "liggghts": theirs,
-                   "throughput_ratio": theirs["us_per_liquid_particle_step"] / ours["us_per_liquid_particle_step"],
-                   "neighbour_ratio": ours["neighbours_within_support_mean"] / theirs["neighbours_within_support_mean"]}
-            if "wall_s_to_t_end" in ours and "wall_s_to_t_end" in theirs:
-                row["time_to_solution_ratio"] = theirs["wall_s_to_t_end"] / ours["wall_s_to_t_end"]
+        for dx in spacings:
+            ours, theirs = [], []
+            for _ in range(args.repeats):
+                ours.append(run_ours(dx, 0.3, args.timing_steps, Path(tmp)))
+                theirs.append(run_liggghts(dx, 0.3, args.timing_steps))
+            row = {"dx": dx, "sphdem": best_of(ours), "liggghts": best_of(theirs)}
+            row["throughput_ratio"] = (row["liggghts"]["us_per_liquid_particle_step"]
+                                       / row["sphdem"]["us_per_liquid_particle_step"])
+            row["neighbour_ratio"] = (row["sphdem"]["neighbours_within_support_mean"]
+                                      / row["liggghts"]["neighbours_within_support_mean"])
+            print(f"[bench] dx = {dx}: sphdem {row['sphdem']['us_per_liquid_particle_step']:.3f} us, LIGGGHTS "
+                  f"{row['liggghts']['us_per_liquid_particle_step']:.3f} us per particle-step (best of "
+                  f"{args.repeats}) -> x{row['throughput_ratio']:.2f}", flush=True)
+            if dx == 0.01 and not args.quick:
+                full_ours, full_theirs = run_ours(dx, 0.3, None, Path(tmp)), run_liggghts(dx, 0.3, None)
+                row["full_run"] = {"sphdem": full_ours, "liggghts": full_theirs,
+                                   "time_to_solution_ratio": full_theirs["wall_s"] / full_ours["wall_s"]}
+                print(f"[bench] full 0.3 s: sphdem {full_ours['wall_s']:.1f} s ({full_ours['steps']} steps, front "
+                      f"error {100 * full_ours['front_max_abs_relative_error']:.1f} %), LIGGGHTS "
+                      f"{full_theirs['wall_s']:.1f} s ({full_theirs['steps']} steps, front error "
+                      f"{100 * full_theirs['front_max_abs_relative_error']:.1f} %)", flush=True)
             rows.append(row)
-            print(f"[bench] dx = {dx}: sphdem {ours['us_per_liquid_particle_step']:.3f} us, LIGGGHTS "
-                  f"{theirs['us_per_liquid_particle_step']:.3f} us per particle-step -> x{row['throughput_ratio']:.2f}",
-                  flush=True)
     report = {"benchmark": "sph_dam_break", "date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(),
               "cpu_count": os.cpu_count(), "load_average_1min_end": os.getloadavg()[0], "cases": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -47,5 +47,8 @@ attach.couple(ids)
 steps = int(math.ceil(scene["time"]["end"] / O.dt - 1e-9))
 print(f"[yade] {len(ids)} spheres ({'fixed' if solid['fixed'] else 'free'}), dt = {O.dt:.4g} s, {steps} steps",
       file=sys.stderr, flush=True)
-O.run(steps, True)
+# Step from this (the main) thread: O.run(n, True) would leave it busy-waiting for the simulation
+# thread, one more spinning thread on a machine that has two cores for YADE and the fluid together.
+for _ in range(steps):
+    O.step()
 attach.finish()

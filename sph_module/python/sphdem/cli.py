@@ -53,6 +53,8 @@ def main(argv=None) -> int:
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", type=Path, required=True, help="HDF5 output of the fluid side")
     cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
+    cal = sub.add_parser("calibrate", help="fit the coupling constants from the paper's benchmarks")
+    cal.add_argument("--full", action="store_true", help="paper-size settling box (long)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
     sub.add_parser("keys", help="list every scene key with its default and unit")
@@ -65,6 +67,9 @@ def main(argv=None) -> int:
         if args.command == "check":
             print(json.dumps(scene_mod.load(args.scene), indent=2))
             return 0
+        if args.command == "calibrate":
+            from sphdem.calibration import main as calibrate
+            return calibrate(args.full)
         if args.command == "coupled":
             from sphdem.coupled_run import run_coupled_scene
             return run_coupled_scene(args.scene, args.out, args.set, args.timeout)

@@ -2,6 +2,7 @@
 by side (MPI MPMD) with thread and binding settings that suit a small machine."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,15 +14,22 @@ REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
 
 
+def coupled_environment(dem_threads: int) -> dict:
+    """Environment for both programs. Set on mpirun itself: its local children inherit it (the
+    `-x NAME=VALUE` form did not reach the ranks of the MPMD job in Open MPI 4.1.4 here). The fluid
+    program uses one OpenMP thread when YADE runs with two, so that the two processes never ask for
+    more cores than the machine has (oversubscription slows coupled runs 100-fold), and both wait
+    passively."""
+    return mpi_env(extra={"OMP_NUM_THREADS": "1" if dem_threads > 1 else str(max(1, (os.cpu_count() or 2) - 1)),
+                          "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+
+
 def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: int,
                     silence_timeout: float = 60.0) -> list[str]:
     set_args = [a for s in sets for a in ("--set", s)]
     fluid = [sys.executable, "-m", "sphdem.yade.fluid", str(scene_path), "--out", str(out),
              "--silence-timeout", str(silence_timeout), *set_args]
-    # The fluid program uses one OpenMP thread when YADE runs with two, so that the two processes
-    # never ask for more cores than the machine has (oversubscription slows coupled runs 100-fold).
-    export = {"OMP_NUM_THREADS": "1" if dem_threads > 1 else "2"}
-    return build_command(YADE_SCRIPT, fluid, [str(scene_path), *set_args], yade_threads=dem_threads, export=export)
+    return build_command(YADE_SCRIPT, fluid, [str(scene_path), *set_args], yade_threads=dem_threads)
 
 
 def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None) -> int:
@@ -35,7 +43,8 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"])
     print("[sphdem] " + " ".join(cmd), flush=True)
     try:
-        return subprocess.run(cmd, env=mpi_env(), timeout=timeout_s, cwd=REPO).returncode
+        return subprocess.run(cmd, env=coupled_environment(scene["dem"]["threads"]), timeout=timeout_s,
+                              cwd=REPO).returncode
     except subprocess.TimeoutExpired:
         print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
         return 124
