@@ -49,6 +49,15 @@ print(f"[yade] {len(ids)} spheres ({'fixed' if solid['fixed'] else 'free'}), dt 
       file=sys.stderr, flush=True)
 # Step from this (the main) thread: O.run(n, True) would leave it busy-waiting for the simulation
 # thread, one more spinning thread on a machine that has two cores for YADE and the fluid together.
+held = solid["release_time"] > 0 and not solid["fixed"]
+if held:
+    for i in ids:
+        O.bodies[i].state.blockedDOFs = "xyzXYZ"
 for _ in range(steps):
+    if held and O.time >= solid["release_time"] - 0.5 * O.dt:
+        for i in ids:
+            O.bodies[i].state.blockedDOFs = ""
+        held = False
+        print(f"[yade] spheres released at t = {O.time:.4g} s", file=sys.stderr, flush=True)
     O.step()
 attach.finish()

@@ -61,12 +61,14 @@ PYBIND11_MODULE(_core, m) {
   py::class_<WallPrimitive> wall(m, "WallPrimitive");
   py::enum_<WallPrimitive::Shape>(wall, "Shape")
       .value("plane", WallPrimitive::Shape::plane)
-      .value("cylinder_inside", WallPrimitive::Shape::cylinder_inside);
+      .value("cylinder_inside", WallPrimitive::Shape::cylinder_inside)
+      .value("box_outside", WallPrimitive::Shape::box_outside);
   wall.def(py::init<>())
       .def_readwrite("shape", &WallPrimitive::shape)
       .def_readwrite("point", &WallPrimitive::point)
       .def_readwrite("normal", &WallPrimitive::normal)
       .def_readwrite("radius", &WallPrimitive::radius)
+      .def_readwrite("half_size", &WallPrimitive::half_size, "box: half extents [m]")
       .def_readwrite("velocity", &WallPrimitive::velocity)
       .def_readwrite("name", &WallPrimitive::name)
       .def("signed_distance", [](const WallPrimitive& w, const Eigen::Vector3d& x) {

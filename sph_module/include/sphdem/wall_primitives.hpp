@@ -3,16 +3,20 @@
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>  // unitOrthogonal
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace sphdem {
 
 struct WallPrimitive {
-  enum class Shape { plane, cylinder_inside };
+  // box_outside: an axis-aligned solid box (obstacle); the liquid stays outside it.
+  enum class Shape { plane, cylinder_inside, box_outside };
   Shape shape = Shape::plane;
-  Eigen::Vector3d point{0, 0, 0};   // plane: a point on it; cylinder: a point on the axis [m]
+  Eigen::Vector3d point{0, 0, 0};   // plane: a point on it; cylinder: a point on the axis; box: its centre [m]
   Eigen::Vector3d normal{0, 0, 1};  // plane: unit normal into the liquid; cylinder: unit axis
   double radius = 0.0;              // cylinder radius [m]
+  Eigen::Vector3d half_size{0, 0, 0};  // box: half extents along x, y, z [m]
   Eigen::Vector3d velocity{0, 0, 0};  // rigid translation velocity of the surface [m/s]
   std::string name;
 
@@ -22,12 +26,37 @@ struct WallPrimitive {
       inward_normal = normal;
       return (x - point).dot(normal);
     }
+    if (shape == Shape::box_outside) return box_outside_distance(x, inward_normal);
     const Eigen::Vector3d rel = x - point;
     const Eigen::Vector3d radial = rel - rel.dot(normal) * normal;
     const double r = radial.norm();
     // On the axis any direction is "outward"; pick one so the normal stays finite.
     inward_normal = r > 0 ? Eigen::Vector3d(-radial / r) : Eigen::Vector3d(-normal.unitOrthogonal());
     return radius - r;
+  }
+
+  // Exact signed distance of the box (> 0 outside, in the liquid) and its gradient, which points out of
+  // the box: outside, from the closest point of the box to x; inside, along the axis of the nearest face
+  // (ties go to the lowest axis; at the centre of a face-symmetric box, to +axis).
+  double box_outside_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal) const {
+    const Eigen::Vector3d rel = x - point;
+    Eigen::Vector3d q, sign;
+    for (int a = 0; a < 3; ++a) {
+      q[a] = std::abs(rel[a]) - half_size[a];
+      sign[a] = rel[a] < 0.0 ? -1.0 : 1.0;
+    }
+    const Eigen::Vector3d out = q.cwiseMax(0.0);
+    const double outside = out.norm();
+    if (outside > 0.0) {
+      inward_normal = out.cwiseProduct(sign) / outside;
+      return outside;
+    }
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (q[a] > q[axis]) axis = a;
+    inward_normal = Eigen::Vector3d::Zero();
+    inward_normal[axis] = sign[axis];
+    return q[axis];  // <= 0 inside (0 on the surface)
   }
 };
 

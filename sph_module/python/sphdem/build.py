@@ -12,6 +12,7 @@ import numpy as np
 
 from sphdem import _core
 from sphdem.scene import SceneError
+from sphdem.wall_particles import dummy_particles, ring_fill
 
 FLUID, BOUNDARY = 0, 1
 
@@ -33,12 +34,25 @@ def wall_primitive(wall: dict) -> _core.WallPrimitive:
         w.shape = _core.WallPrimitive.Shape.plane
         w.point = np.array(wall["plane"]["point"])
         w.normal = np.array(wall["plane"]["normal"])
+    elif "box_outside" in wall:
+        lo, hi = np.array(wall["box_outside"]["lo"]), np.array(wall["box_outside"]["hi"])
+        w.shape = _core.WallPrimitive.Shape.box_outside
+        w.point = 0.5 * (lo + hi)
+        w.half_size = 0.5 * (hi - lo)
     else:
         w.shape = _core.WallPrimitive.Shape.cylinder_inside
         w.point = np.array(wall["cylinder"]["center"])
         w.normal = np.array(wall["cylinder"]["axis"])
         w.radius = wall["cylinder"]["radius"]
     return w
+
+
+def box_outside_distance(points: np.ndarray, lo, hi) -> np.ndarray:
+    """Exact signed distance [m] of points from an axis-aligned box, > 0 outside (the liquid side),
+    < 0 inside; the same function as WallPrimitive::box_outside in the engine."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    q = np.abs(np.asarray(points, float) - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
+    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
 
 
 def signed_distances(points: np.ndarray, walls: list[dict]) -> np.ndarray:
@@ -48,6 +62,8 @@ def signed_distances(points: np.ndarray, walls: list[dict]) -> np.ndarray:
         if "plane" in wall:
             p, n = np.array(wall["plane"]["point"]), np.array(wall["plane"]["normal"])
             out[:, k] = (points - p) @ n
+        elif "box_outside" in wall:
+            out[:, k] = box_outside_distance(points, wall["box_outside"]["lo"], wall["box_outside"]["hi"])
         else:
             c, a, R = np.array(wall["cylinder"]["center"]), np.array(wall["cylinder"]["axis"]), wall["cylinder"]["radius"]
             rel = points - c
@@ -80,40 +96,97 @@ def _inside_region(points: np.ndarray, region: dict) -> np.ndarray:
     return (along >= 0) & (along <= region["cylinder"]["length"]) & (radial <= region["cylinder"]["radius"])
 
 
-def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float) -> np.ndarray:
-    """Moves liquid particles along gravity so each layer has the density of its hydrostatic pressure.
+def hydrostatic_reference(points: np.ndarray, scene: dict, dx: float) -> tuple[float, float] | None:
+    """(base s0, free surface top) of the liquid along -gravity, from its uncompressed lattice."""
+    g = np.array(scene["gravity"])
+    if not np.linalg.norm(g) or len(points) == 0:
+        return None
+    s = points @ (-g / np.linalg.norm(g))
+    return float(s.min() - 0.5 * dx), float(s.max() + 0.5 * dx)
+
+
+def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float, reference=None) -> np.ndarray:
+    """Moves particles along gravity so each layer has the density of its hydrostatic pressure.
 
     With s the height above the liquid's base s0 on the uniform lattice, the liquid mass above a
     particle fixes its pressure, P = rho0 g (H - s) (H: lattice top + dx/2). Tait gives rho(P), and the
-    compressed height is s'(s) = s0 + int_s0^s rho0/rho ds, which has the closed form used below.
-    One free surface at the top of the liquid is assumed (true for the box and cylinder fills here)."""
+    compressed height is s'(s) = s0 + int_s0^s rho0/rho ds, which has the closed form used below. The
+    same map applied below the base (wall particles under the floor) continues the pressure
+    downwards; above the free surface (wall particles beside air) it is a rigid shift. One free
+    surface at the top of the liquid is assumed (true for the box and cylinder fills here)."""
     g = np.array(scene["gravity"])
     g_norm = float(np.linalg.norm(g))
-    if g_norm == 0 or len(points) == 0:
+    reference = reference or hydrostatic_reference(points, scene, dx)
+    if g_norm == 0 or len(points) == 0 or reference is None:
         return points
     up = -g / g_norm
     liq = scene["liquid"]
     stiffness = liq["sound_speed"] ** 2 * liq["rest_density"] / 7.0
     a = liq["rest_density"] * g_norm / stiffness
+    s0, top = reference
+
+    def mapped(s):
+        return s0 + 7.0 / (6.0 * a) * ((1 + a * (top - s0)) ** (6 / 7) - (1 + a * (top - s)) ** (6 / 7))
+
     s = points @ up
-    s0, top = s.min() - 0.5 * dx, s.max() + 0.5 * dx
-    compressed = s0 + 7.0 / (6.0 * a) * ((1 + a * (top - s0)) ** (6 / 7) - (1 + a * (top - s)) ** (6 / 7))
+    compressed = np.where(s <= top, mapped(np.minimum(s, top)), s + mapped(top) - top)
     return points + np.outer(compressed - s, up)
 
 
 def _outside_solids(points: np.ndarray, scene: dict) -> np.ndarray:
-    """Drops liquid lattice points inside a solid sphere (liquid and solids share the space between
-    spheres, so only the spheres' own volume is excluded)."""
-    from sphdem.solids import sphere_list
+    """Removes the liquid that the solids displace (liquid and solids share the space between spheres).
 
-    centres, radii = sphere_list(scene)
-    if len(radii) == 0:
+    Single spheres ('solids.spheres'): the lattice points inside a sphere are dropped.
+    Sphere lattices (porous blocks, 'solids.lattices'): a point is kept when the liquid fraction
+    1 - f of its cell exceeds an ordered-dither threshold (f: solid fraction of the cell). Dropping only
+    the points inside spheres would work for dx << R, but at dx ~ R the two lattices beat against each
+    other: whole regions of the block keep all their points and others none, and eq 15 then starts the
+    block at up to 1.5 rho0. The dither keeps the liquid volume of every 2 x 2 x 2 group of cells equal
+    to its pore volume (to 1/8), so the block starts near rho0 everywhere; for dx << R it reduces to
+    the inside test."""
+    spheres = scene["solids"]["spheres"]
+    lattices = scene["solids"]["lattices"]
+    if not spheres and not lattices:
         return points
     keep = np.ones(len(points), bool)
-    for c, r in zip(centres, radii):  # per sphere, on the points of its bounding box only
+    for sphere in spheres:  # per sphere, on the points of its bounding box only
+        c, r = np.array(sphere["center"]), sphere["radius"]
         near = np.flatnonzero(np.all(np.abs(points - c) < r, axis=1))
         keep[near[np.linalg.norm(points[near] - c, axis=1) < r]] = False
+    if lattices:
+        dx = scene["liquid"]["particle_spacing"]
+        solid = sum(_lattice_solid_fraction(points, lat, dx) for lat in lattices)
+        touched = solid > 0
+        index = np.rint((points[touched] - np.array(scene["domain"]["lo"])) / dx - 0.5).astype(np.int64) % 2
+        threshold = _DITHER[index[:, 0], index[:, 1], index[:, 2]]
+        keep[np.flatnonzero(touched)[1.0 - solid[touched] <= threshold]] = False
     return points[keep]
+
+
+# Thresholds of a 2 x 2 x 2 ordered dither, indexed by the lattice index parities (i, j, k): the first
+# four are the points with i + j + k even, so a liquid fraction of 1/2 keeps an even, face-centred subset.
+_DITHER = (np.array([[[0, 6], [5, 1]], [[4, 2], [3, 7]]], float) + 0.5) / 8
+
+
+def _lattice_solid_fraction(points: np.ndarray, lat: dict, dx: float, samples: int = 8) -> np.ndarray:
+    """Fraction of each point's lattice cell (side dx, centred on the point) inside the spheres of one
+    solids lattice, by samples^3 sub-points per cell; 0 for cells that miss the lattice box."""
+    lo, hi = np.array(lat["lo"]), np.array(lat["hi"])
+    spacing, radius = lat["spacing"], lat["radius"]
+    counts = np.array([len(np.arange(l + 0.5 * spacing, u - 0.5 * spacing * (1 - 1e-9), spacing))
+                       for l, u in zip(lo, hi)])
+    frac = np.zeros(len(points))
+    near = np.flatnonzero(np.all((points > lo - 0.5 * dx) & (points < hi + 0.5 * dx), axis=1))
+    if len(near) == 0 or np.any(counts == 0):
+        return frac
+    offsets = (np.arange(samples) + 0.5) / samples - 0.5
+    sub = np.stack([g.ravel() for g in np.meshgrid(offsets, offsets, offsets, indexing="ij")], axis=1) * dx
+    for chunk in np.array_split(near, max(1, len(near) // 1024)):
+        y = points[chunk, None, :] + sub[None, :, :]                      # (n, samples^3, 3)
+        k = np.clip(np.floor((y - lo) / spacing), 0, counts - 1)           # the sphere whose cell holds y
+        inside = np.linalg.norm(y - (lo + (k + 0.5) * spacing), axis=2) < radius
+        frac[chunk] = inside.mean(axis=1)
+    return frac
 
 
 def engine_domain(scene: dict) -> tuple[list, list]:
@@ -139,31 +212,42 @@ def make_particles(scene: dict) -> dict:
     candidates = _lattice(scene["domain"]["lo"], scene["domain"]["hi"], origin, dx)
     in_region = np.zeros(len(candidates), bool)
     for region in liq["regions"]:
-        in_region |= _inside_region(candidates, region)
-    liquid = candidates[in_region]
+        if "cylinder" not in region:
+            in_region |= _inside_region(candidates, region)
+    pieces = [candidates[in_region]]
+    for region in liq["regions"]:
+        if "cylinder" in region:  # on rings, so the liquid fits a cylinder wall evenly (wall_particles.py)
+            rings = ring_fill(region, np.array(scene["domain"]["lo"]), np.array(scene["domain"]["hi"]), np.array(origin), dx)
+            keep = np.ones(len(rings), bool)
+            for other in liq["regions"]:  # where regions overlap, the cubic lattice has the place
+                if "cylinder" not in other:
+                    keep &= ~_inside_region(rings, other)
+            pieces.append(rings[keep])
+    liquid = np.concatenate(pieces)
     if walls:
         # A lattice point closer than dx/2 to a wall would overlap it; keep the liquid fully inside.
-        liquid = liquid[np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-9), axis=1)]
+        liquid = liquid[np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)]
     if len(liquid) == 0:
         raise SceneError("liquid.regions produce no particles inside the walls and domain "
                          f"(particle_spacing = {dx} m)")
 
-    liquid = _outside_solids(liquid, scene)
+    reference = hydrostatic_reference(liquid, scene, dx)
     if liq["hydrostatic_start"]:
-        liquid = hydrostatic_compression(liquid, scene, dx)
+        liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
+    liquid = _outside_solids(liquid, scene)  # after compression: the holes are where the spheres are
     parts = [liquid]
     kinds = [np.full(len(liquid), FLUID, np.uint8)]
     if walls and scene["wall_model"]["type"] == "dummy_particles":
         lo, hi = engine_domain(scene)
-        grid = _lattice(lo, hi, origin, dx)
-        depth = -signed_distances(grid, walls).min(axis=1)
-        layers = scene["wall_model"]["layers"]
-        # Behind at least one wall, within the dummy thickness, and near enough the liquid region to
-        # matter (within the kernel support of the scene's domain box).
-        dom_lo = np.array(scene["domain"]["lo"]) - 2 * h
-        dom_hi = np.array(scene["domain"]["hi"]) + 2 * h
-        near = np.all((grid >= dom_lo) & (grid <= dom_hi), axis=1)
-        dummies = grid[(depth > 0) & (depth <= layers * dx * (1 + 1e-9)) & near]
+        # Dummies matter only within the kernel support of where the liquid may go.
+        dummies = dummy_particles(walls, signed_distances, lo, hi, np.array(scene["domain"]["lo"]) - 2 * h,
+                                  np.array(scene["domain"]["hi"]) + 2 * h, origin, dx,
+                                  scene["wall_model"]["layers"], _lattice)
+        if liq["hydrostatic_start"] and len(dummies):
+            # The wall particles carry the same hydrostatic compression as the liquid beside them:
+            # an uncompressed dummy layer leaves the first liquid layer short of density, which the
+            # stiff equation of state turns into a pressure deficit of tens of percent.
+            dummies = hydrostatic_compression(dummies, scene, dx, reference=reference)
         parts.append(dummies)
         kinds.append(np.full(len(dummies), BOUNDARY, np.uint8))
 

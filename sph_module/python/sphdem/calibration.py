@@ -65,7 +65,10 @@ def write(values: dict, path: Path = CALIBRATION_FILE) -> Path:
 
 
 def main(full: bool = False) -> int:
-    visc = calibrate_viscous_multiplier(full)
+    # Start from the last calibration when there is one: a re-run after a small change then needs
+    # one or two runs instead of four.
+    previous = json.loads(CALIBRATION_FILE.read_text()).get("viscous_multiplier") if CALIBRATION_FILE.exists() else None
+    visc = calibrate_viscous_multiplier(full, start=previous or PAPER_VALUES["viscous_multiplier"])
     path = write({"viscous_multiplier": visc["viscous_multiplier"], "viscous_multiplier_calibration": visc})
     print(f"[calibrate] viscous_multiplier = {visc['viscous_multiplier']:.4f} written to {path}")
     return 0

@@ -38,7 +38,8 @@ SCHEMA = {
                                      "equilibrium (no start-up pressure wave)"),
         "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
     },
-    "walls": ([], "list of {'name', 'plane': {point, normal}} or {'name', 'cylinder': {center, axis, radius}}"),
+    "walls": ([], "list of {'name', 'plane': {point, normal}}, {'name', 'cylinder': {center, axis, radius}} "
+                  "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box)"),
     "wall_model": {
         "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
         "layers": (3, "dummy particle layers behind each wall (>= 2h/dx)"),
@@ -71,6 +72,9 @@ SCHEMA = {
         "fixed": (False, "true: spheres are held in place by the DEM (porous block)"),
         "spheres": ([], "list of {'center': [m], 'radius': m}"),
         "lattices": ([], "list of {'lo', 'hi', 'spacing', 'radius'}: spheres on a cubic lattice in a box [m]"),
+        "release_time": (0.0, "spheres are held in place until this time [s], so the liquid can settle "
+                              "around them first (eq 15 raises the pressure where a sphere and the liquid "
+                              "lattice do not match)"),
     },
     "coupling": {
         "viscous_multiplier": ("calibrated", "k_visc multiplying the SPH-DEM viscous force; a number or "
@@ -154,6 +158,8 @@ WALL_SHAPES = {
     "plane": {"point": (REQUIRED, "a point on the plane [m]"), "normal": (REQUIRED, "unit normal into the liquid")},
     "cylinder": {"center": (REQUIRED, "a point on the axis [m]"), "axis": ([0, 0, 1], "unit axis"),
                  "radius": (REQUIRED, "[m]; liquid is inside")},
+    "box_outside": {"lo": (REQUIRED, "lower corner of an axis-aligned solid box [m]; liquid is outside"),
+                    "hi": (REQUIRED, "upper corner [m]")},
 }
 
 
@@ -204,6 +210,10 @@ def validate(raw: dict) -> dict:
         if kind == "plane":
             spec = {"point": _vector(spec["point"], p + ".point"),
                     "normal": _unit(_vector(spec["normal"], p + ".normal"), p + ".normal")}
+        elif kind == "box_outside":
+            spec = {"lo": _vector(spec["lo"], p + ".lo"), "hi": _vector(spec["hi"], p + ".hi")}
+            if any(h <= l for l, h in zip(spec["lo"], spec["hi"])):
+                raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
         else:
             spec = {"center": _vector(spec["center"], p + ".center"),
                     "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
@@ -260,6 +270,7 @@ def validate(raw: dict) -> dict:
     out["snapshot_interval"] = _number(out["snapshot_interval"], "output.snapshot_interval", nonnegative=True, unit="s")
     sol = s["solids"]
     sol["density"] = _number(sol["density"], "solids.density", positive=True, unit="kg/m^3")
+    sol["release_time"] = _number(sol["release_time"], "solids.release_time", nonnegative=True, unit="s")
     for k, sphere in enumerate(sol["spheres"]):
         sphere = _fill(sphere, {"center": (REQUIRED, "[m]"), "radius": (REQUIRED, "[m]")}, f"solids.spheres[{k}]")
         sol["spheres"][k] = {"center": _vector(sphere["center"], f"solids.spheres[{k}].center"),
