@@ -43,10 +43,11 @@ def test_isolated_liquid_conserves_momentum_to_round_off():
     m = np.asarray(sim.mass)
     p0 = (m[:, None] * v).sum(axis=0)
     scale = (m * np.linalg.norm(v, axis=1)).sum()
-    v_start = v.copy()
+    v_start = v[np.argsort(np.asarray(sim.id))].copy()  # by id: the engine reorders particles in space
     sim.advance(1.0, 100)
     p1 = (m[:, None] * np.asarray(sim.velocity)).sum(axis=0)
     assert np.all(np.isfinite(p1))
     assert np.abs(p1 - p0).max() < 1e-12 * scale
     # Forces really acted (velocities changed by a good fraction), so the check is not vacuous.
-    assert np.abs(np.asarray(sim.velocity) - v_start).max() > 0.05
+    v_end = np.asarray(sim.velocity)[np.argsort(np.asarray(sim.id))]
+    assert np.abs(v_end - v_start).max() > 0.05

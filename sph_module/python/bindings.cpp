@@ -105,7 +105,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("wall_contact", &SimulationConfig::wall_contact)
       .def_readwrite("time", &SimulationConfig::time)
       .def_readwrite("limits", &SimulationConfig::limits)
-      .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = 0.1 x support");
+      .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = h/4");
 
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,

@@ -5,6 +5,8 @@
 
 #include "sphdem/errors.hpp"
 
+#include <omp.h>
+
 namespace sphdem {
 
 NeighbourList::NeighbourList(double support_radius, double skin)
@@ -13,52 +15,82 @@ NeighbourList::NeighbourList(double support_radius, double skin)
   if (skin < 0.0) throw_parameter("neighbour_skin", skin, "must be >= 0 m");
 }
 
-bool NeighbourList::update(const ParticleArrays& p, const Domain& domain, bool force) {
-  bool stale = force || reference_position_.size() != p.position.size();
-  if (!stale) {
-    // Rebuild once any particle may have moved a neighbour into the support: |dx| > skin/2.
-    const double limit2 = 0.25 * skin_ * skin_;
-    const std::size_t n = p.count;
-    const double* x = p.position.data();
-    const double* x0 = reference_position_.data();
-    int moved = 0;
+bool NeighbourList::is_stale(const ParticleArrays& p, const Domain& domain) const {
+  if (reference_position_.size() != p.position.size()) return true;
+  // Rebuild once any particle may have moved a neighbour into the support: |dx| > skin/2.
+  const double limit2 = 0.25 * skin_ * skin_;
+  const std::size_t n = p.count;
+  const double* x = p.position.data();
+  const double* x0 = reference_position_.data();
+  int moved = 0;
 #pragma omp parallel for reduction(| : moved) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      double d2 = 0;
-      for (int a = 0; a < 3; ++a) {
-        const double d = domain.separation(a, x[3 * i + a] - x0[3 * i + a]);
-        d2 += d * d;
-      }
-      moved |= (d2 > limit2);
+  for (std::size_t i = 0; i < n; ++i) {
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double d = domain.separation(a, x[3 * i + a] - x0[3 * i + a]);
+      d2 += d * d;
     }
-    stale = moved;
+    moved |= (d2 > limit2);
   }
+  return moved;
+}
+
+bool NeighbourList::update(const ParticleArrays& p, const Domain& domain, bool force) {
+  const bool stale = force || is_stale(p, domain);
   if (stale) build(p, domain);
   return stale;
+}
+
+namespace {
+// The cell grid of a build: cells at least `cutoff` wide, periodic axes wrapped.
+struct CellGrid {
+  int cells[3];
+  double size[3];
+  CellGrid(const Domain& domain, double cutoff) {
+    for (int a = 0; a < 3; ++a) {
+      const double L = domain.length(a);
+      cells[a] = std::max(1, int(std::floor(L / cutoff)));
+      if (domain.periodic[a] && cells[a] < 3) {
+        // With fewer than 3 cells the minimum image is no longer unique within the cutoff.
+        throw_parameter("domain length (periodic axis " + std::to_string(a) + ")", L,
+                        "must be >= 3 x (2h + skin) = " + std::to_string(3 * cutoff) + " m");
+      }
+      size[a] = L / cells[a];
+    }
+  }
+  std::int64_t count() const { return std::int64_t(cells[0]) * cells[1] * cells[2]; }
+  int coord(const double* x, const Domain& domain, int a) const {
+    int c = int(std::floor((x[a] - domain.lo[a]) / size[a]));
+    if (domain.periodic[a]) c = ((c % cells[a]) + cells[a]) % cells[a];
+    return std::clamp(c, 0, cells[a] - 1);  // particles just outside a solid box side still bin
+  }
+  std::int64_t index(const double* x, const Domain& domain) const {
+    return (std::int64_t(coord(x, domain, 2)) * cells[1] + coord(x, domain, 1)) * cells[0] + coord(x, domain, 0);
+  }
+};
+}  // namespace
+
+std::vector<std::int32_t> NeighbourList::spatial_order(const ParticleArrays& p, const Domain& domain) const {
+  const CellGrid grid(domain, cutoff_);
+  const std::size_t n = p.count;
+  std::vector<std::int64_t> cell(n), start(grid.count() + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = grid.index(&p.position[3 * i], domain);
+    ++start[cell[i] + 1];
+  }
+  for (std::int64_t c = 0; c < grid.count(); ++c) start[c + 1] += start[c];
+  std::vector<std::int32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[start[cell[i]]++] = std::int32_t(i);
+  return order;
 }
 
 void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
   const std::size_t n = p.count;
   const double* x = p.position.data();
-  int cells[3];
-  double cell_size[3];
-  for (int a = 0; a < 3; ++a) {
-    const double L = domain.length(a);
-    cells[a] = std::max(1, int(std::floor(L / cutoff_)));
-    if (domain.periodic[a] && cells[a] < 3) {
-      // With fewer than 3 cells the minimum image is no longer unique within the cutoff.
-      throw_parameter("domain length (periodic axis " + std::to_string(a) + ")", L,
-                      "must be >= 3 x (2h + skin) = " + std::to_string(3 * cutoff_) + " m");
-    }
-    cell_size[a] = L / cells[a];
-  }
-  const std::int64_t n_cells = std::int64_t(cells[0]) * cells[1] * cells[2];
-
-  auto cell_coord = [&](std::size_t i, int a) {
-    int c = int(std::floor((x[3 * i + a] - domain.lo[a]) / cell_size[a]));
-    if (domain.periodic[a]) c = ((c % cells[a]) + cells[a]) % cells[a];
-    return std::clamp(c, 0, cells[a] - 1);  // particles just outside a solid box side still bin
-  };
+  const CellGrid grid(domain, cutoff_);
+  const int* cells = grid.cells;
+  const std::int64_t n_cells = grid.count();
+  auto cell_coord = [&](std::size_t i, int a) { return grid.coord(&x[3 * i], domain, a); };
 
   // Counting sort of particles into cells.
   std::vector<std::int64_t> particle_cell(n);
@@ -76,12 +108,31 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
     for (std::size_t i = 0; i < n; ++i) cell_particles[fill[particle_cell[i]]++] = std::int32_t(i);
   }
 
+  // Liquid particles per cell: a boundary particle with no liquid in its 27 cells has an empty list,
+  // and most wall particles are like that, so they skip the stencil scan altogether.
+  std::vector<std::int32_t> liquid_in_cell(n_cells, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.is_fluid(i)) ++liquid_in_cell[particle_cell[i]];
+  auto liquid_near = [&](std::size_t i) {
+    const int ci[3] = {cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2)};
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dxc = -1; dxc <= 1; ++dxc) {
+          int c3[3] = {ci[0] + dxc, ci[1] + dy, ci[2] + dz};
+          bool inside = true;
+          for (int a = 0; a < 3; ++a) {
+            if (domain.periodic[a]) c3[a] = (c3[a] + cells[a]) % cells[a];
+            else if (c3[a] < 0 || c3[a] >= cells[a]) inside = false;
+          }
+          if (inside && liquid_in_cell[(std::int64_t(c3[2]) * cells[1] + c3[1]) * cells[0] + c3[0]] > 0) return true;
+        }
+    return false;
+  };
+
   const double cutoff2 = cutoff_ * cutoff_;
-  // Visits the partners of i within the cutoff that i stores (see the header): for liquid i, liquid
-  // j > i then boundary j; for boundary i, liquid j. Two passes (count, then fill) keep the list
-  // compact and let every particle write its own slice without locks.
-  enum Part { liquid_half, boundary_partners, all_stored };
-  auto for_each_neighbour = [&](std::size_t i, Part part, auto&& visit) {
+  // Visits every partner of i within the cutoff that can act on it: all particles for liquid i,
+  // liquid ones for boundary i (boundary-boundary pairs never act).
+  auto for_each_neighbour = [&](std::size_t i, auto&& visit) {
     const int ci[3] = {cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2)};
     const bool i_is_boundary = !p.is_fluid(i);
     int lo[3], hi[3];
@@ -102,14 +153,7 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
           for (std::int64_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
             const std::int32_t j = cell_particles[k];
             if (std::size_t(j) == i) continue;
-            const bool j_is_fluid = p.is_fluid(j);
-            if (i_is_boundary) {
-              if (!j_is_fluid) continue;
-            } else if (part == liquid_half) {
-              if (!j_is_fluid || std::size_t(j) < i) continue;
-            } else if (part == boundary_partners) {
-              if (j_is_fluid) continue;
-            }
+            if (i_is_boundary && !p.is_fluid(j)) continue;
             double d2 = 0;
             for (int a = 0; a < 3; ++a) {
               const double d = domain.separation(a, x[3 * i + a] - x[3 * j + a]);
@@ -120,38 +164,42 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
         }
   };
 
+  // One scan of the 27 cells per particle. Each thread appends the lists of its contiguous block of
+  // particles (static schedule) to its own buffer; the buffers are then joined in thread order.
   offsets_.assign(n + 1, 0);
   boundary_begin_.assign(n, 0);
   std::vector<std::int64_t> half_count(n, 0);
   long liquid_partner_total = 0;
   std::size_t liquid_count = 0;
-#pragma omp parallel for schedule(dynamic, 256) reduction(+ : liquid_count)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t count = 0;
-    if (p.is_fluid(i)) {
-      for_each_neighbour(i, liquid_half, [&](std::int32_t) { ++count; });
-      half_count[i] = count;
-      for_each_neighbour(i, boundary_partners, [&](std::int32_t) { ++count; });
-      ++liquid_count;
-    } else {
-      for_each_neighbour(i, all_stored, [&](std::int32_t) { ++count; });
+  const int threads = omp_get_max_threads();
+  std::vector<std::vector<std::int32_t>> buffers(threads);
+#pragma omp parallel reduction(+ : liquid_count)
+  {
+    std::vector<std::int32_t>& out = buffers[omp_get_thread_num()];
+    std::vector<std::int32_t> walls;
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t before = out.size();
+      if (p.is_fluid(i)) {
+        walls.clear();
+        for_each_neighbour(i, [&](std::int32_t j) {
+          if (!p.is_fluid(j)) walls.push_back(j);
+          else if (std::size_t(j) > i) out.push_back(j);
+        });
+        half_count[i] = std::int64_t(out.size() - before);
+        out.insert(out.end(), walls.begin(), walls.end());
+        ++liquid_count;
+      } else if (liquid_near(i)) {
+        for_each_neighbour(i, [&](std::int32_t j) { out.push_back(j); });
+      }
+      offsets_[i + 1] = std::int64_t(out.size() - before);
     }
-    offsets_[i + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-  indices_.resize(offsets_[n]);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t k = offsets_[i];
-    if (p.is_fluid(i)) {
-      for_each_neighbour(i, liquid_half, [&](std::int32_t j) { indices_[k++] = j; });
-      boundary_begin_[i] = k;
-      for_each_neighbour(i, boundary_partners, [&](std::int32_t j) { indices_[k++] = j; });
-    } else {
-      boundary_begin_[i] = k;
-      for_each_neighbour(i, all_stored, [&](std::int32_t j) { indices_[k++] = j; });
-    }
-  }
+  indices_.clear();
+  indices_.reserve(offsets_[n]);
+  for (const auto& b : buffers) indices_.insert(indices_.end(), b.begin(), b.end());
+  for (std::size_t i = 0; i < n; ++i) boundary_begin_[i] = offsets_[i] + half_count[i];
   // Every liquid pair is stored once but counts for both particles.
   for (std::size_t i = 0; i < n; ++i)
     if (p.is_fluid(i)) liquid_partner_total += 2 * half_count[i] + (offsets_[i + 1] - boundary_begin_[i]);

@@ -20,6 +20,12 @@ class NeighbourList {
 
   // Rebuilds when needed (or when forced); returns true if it rebuilt.
   bool update(const ParticleArrays& particles, const Domain& domain, bool force = false);
+  // True once some particle has moved more than skin/2 since the last build (or never built).
+  bool is_stale(const ParticleArrays& particles, const Domain& domain) const;
+  void rebuild(const ParticleArrays& particles, const Domain& domain) { build(particles, domain); }
+  // Particle indices ordered cell by cell (the order the lists are built in): storing particles in
+  // this order keeps neighbours close in memory for the pair loops and the next build.
+  std::vector<std::int32_t> spatial_order(const ParticleArrays& particles, const Domain& domain) const;
 
   // Entries of particle i are indices[offsets[i] .. offsets[i+1]); for a liquid particle the liquid
   // half-list part is [offsets[i], boundary_begin[i]) and its boundary part [boundary_begin[i], offsets[i+1]).

@@ -32,7 +32,7 @@ struct SimulationConfig {
   WallContactLaw wall_contact;
   TimeStepSettings time;
   StabilityLimits limits;
-  double neighbour_skin = -1.0;  // [m]; < 0 means 0.1 x support radius
+  double neighbour_skin = -1.0;  // [m]; < 0 means h/4
 };
 
 struct Diagnostics {
@@ -81,6 +81,8 @@ class Simulation {
   void compute_rates();
   double choose_dt() const;
   void save_state();
+  // Reorders every per-particle array (and the saved state) by `order`; particle ids travel along.
+  void sort_particles(const std::vector<std::int32_t>& order);
   void restore_state();
 
   ParticleArrays particles_;

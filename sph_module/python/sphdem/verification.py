@@ -103,3 +103,43 @@ def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = Tr
             "front_max_abs_relative_error": report["max_abs_relative_error"],
             "front_relative_error": report["relative_error"], "T": report["T"], "plot": report.get("plot"),
             **_cost(result)}
+
+
+def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] | tuple = (), block: bool = True,
+           plot: bool = True, timeout_s: float | None = None, **fit_args) -> dict:
+    """U-tube through a porous block (paper sec 3.2): runs studies/u_tube/<scene_file> coupled with YADE
+    (sphdem.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
+    (rate, R^2, window, K, permeability k, C of eq 29, or the envelope fit when the tube oscillates)
+    with the wall time. `sets` are --set overrides ('coupling.darcy_constant=1e-2'). block=False is the
+    control without the porous block: the solids are removed and the scene runs through `sphdem run`
+    (no YADE), the liquid filling the block's place."""
+    import time as wallclock
+
+    from sphdem.analysis import u_tube as analysis
+    from sphdem.cli import overrides_from
+    from sphdem.coupled_run import run_coupled_scene
+
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    scene_path = STUDIES / "u_tube" / scene_file
+    sets = list(sets)
+    tag = Path(scene_file).stem + ("" if block else "_no_block") + "".join(
+        "_" + s.replace("=", "-").replace("/", "_") for s in sets)
+    out = workdir / f"{tag}.h5"
+    start = wallclock.perf_counter()
+    if block:
+        code = run_coupled_scene(scene_path, out, sets, timeout_s=timeout_s)
+        status = "completed" if code == 0 else f"exit code {code}"
+    else:
+        scene = scene_mod.load(scene_path, {**overrides_from(sets), "solids.lattices": [], "solids.spheres": []})
+        status = run_scene(scene, out, quiet=True)["status"]
+    wall = wallclock.perf_counter() - start
+    summary = {"case": "u_tube", "scene": scene_file, "sets": sets, "block": block, "status": status,
+               "wall_time_s": wall, "output": str(out)}
+    if not out.exists():
+        return summary
+    result = analysis.report(out, workdir / f"{tag}.png" if plot else None, **fit_args)
+    run_status = result.pop("status")
+    if status == "completed":
+        status = run_status
+    return {**result, **summary, "status": status}
