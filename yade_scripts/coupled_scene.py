@@ -5,7 +5,10 @@
 #   Arguments: SCENE.json [--set key=value ...] (the same overrides the fluid side got)
 import json
 import math
+import os
 import sys
+
+import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.cli import overrides_from
@@ -53,7 +56,20 @@ held = solid["release_time"] > 0 and not solid["fixed"]
 if held:
     for i in ids:
         O.bodies[i].state.blockedDOFs = "xyzXYZ"
-for _ in range(steps):
+# Only spheres within reach of the liquid are exchanged, when the scene asks for it; the fluid side
+# writes where the liquid is (sphdem/reach.py) and the list is changed on exchange steps only.
+reach_steps = scene["coupling"]["reach_update_steps"]
+reach_file = None
+if reach_steps:
+    from sphdem.reach import spheres_in_reach
+    out_arg = os.environ.get("SPHDEM_FLUID_OUT")
+    reach_file = out_arg + ".reach.npz" if out_arg else None
+ids_array = np.array(ids)
+for step in range(steps):
+    if reach_file and step % reach_steps == 0 and step > 0:
+        mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids]))
+        if mask is not None:
+            attach.set_bodies(ids_array[mask].tolist())
     if held and O.time >= solid["release_time"] - 0.5 * O.dt:
         for i in ids:
             O.bodies[i].state.blockedDOFs = ""

@@ -33,6 +33,9 @@ def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: i
 
 
 def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None) -> int:
+    # Both programs run in the repository; paths the user gave relative to where they are must not
+    # change meaning there.
+    scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     scene = scene_mod.load(scene_path, _overrides(sets))  # fail here, before MPI starts, on a bad scene
     if not scene["solids"]["spheres"] and not scene["solids"]["lattices"]:
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
@@ -41,10 +44,11 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"])
+    env = coupled_environment(scene["dem"]["threads"])
+    env["SPHDEM_FLUID_OUT"] = str(out)  # where the fluid side writes the liquid's reach (sphdem/reach.py)
     print("[sphdem] " + " ".join(cmd), flush=True)
     try:
-        return subprocess.run(cmd, env=coupled_environment(scene["dem"]["threads"]), timeout=timeout_s,
-                              cwd=REPO).returncode
+        return subprocess.run(cmd, env=env, timeout=timeout_s, cwd=REPO).returncode
     except subprocess.TimeoutExpired:
         print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
         return 124

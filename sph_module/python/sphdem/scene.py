@@ -80,6 +80,8 @@ SCHEMA = {
         "viscous_multiplier": ("calibrated", "k_visc multiplying the SPH-DEM viscous force; a number or "
                                              "'calibrated' (studies/calibration/coupling.json)"),
         "darcy_constant": ("calibrated", "C of eq 19 [m^2]; a number or 'calibrated'"),
+        "reach_update_steps": (0, "exchange only spheres within reach of the liquid, refreshed every N "
+                                  "DEM steps; 0 = exchange every sphere"),
     },
     "dem": {
         "dt": (None, "DEM time step [s]; default: 0.2 x the fluid's stable step at t = 0"),
@@ -290,6 +292,8 @@ def validate(raw: dict) -> dict:
     for key in ("viscous_multiplier", "darcy_constant"):
         if cp[key] != "calibrated":
             cp[key] = _number(cp[key], f"coupling.{key}", nonnegative=True)
+    if not isinstance(cp["reach_update_steps"], int) or cp["reach_update_steps"] < 0:
+        raise SceneError(f"scene key 'coupling.reach_update_steps' = {cp['reach_update_steps']!r}: must be an integer >= 0")
     if s["dem"]["dt"] is not None:
         s["dem"]["dt"] = _number(s["dem"]["dt"], "dem.dt", positive=True, unit="s")
     if not isinstance(s["dem"]["threads"], int) or s["dem"]["threads"] < 1:

@@ -16,6 +16,7 @@ import math
 import os
 import sys
 import time as wallclock
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +25,8 @@ from sphdem.build import make_simulation
 from sphdem.cli import overrides_from
 from sphdem.coupling_setup import make_coupling
 from sphdem.output import ResultFile
+from sphdem.reach import cell_width, write_occupancy
+from sphdem.solids import sphere_list
 from sphdem.yade._yade_peer import FoamCouplingPeer
 
 
@@ -49,10 +52,14 @@ class CoupledRecorder:
         k = g["time"].shape[0]
         g["time"].resize((k + 1,))
         g["time"][k] = t
-        for name, data in (("sphere_position", bodies[: self.n, 0:3]), ("sphere_velocity", bodies[: self.n, 3:6]),
-                           ("sphere_force", forces[: self.n])):
+        # With a reach-limited list the exchanged spheres change; rows past the list are NaN.
+        m = min(self.n, len(bodies))
+        for name, data in (("sphere_position", bodies[:m, 0:3]), ("sphere_velocity", bodies[:m, 3:6]),
+                           ("sphere_force", forces[:m])):
             g[name].resize((k + 1, self.n, 3))
-            g[name][k] = data
+            row = np.full((self.n, 3), np.nan)
+            row[:m] = data
+            g[name][k] = row
         g["total_force_on_spheres"].resize((k + 1, 3))
         g["total_force_on_spheres"][k] = forces.sum(axis=0)
 
@@ -72,6 +79,11 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
     coupling.set_spheres(bodies[:, 0:3], bodies[:, 3:6], bodies[:, 9])
     sim.refresh_rates()
     recorder = CoupledRecorder(result_file, len(bodies))
+    reach_steps = scene["coupling"]["reach_update_steps"]
+    reach_file = Path(str(out_path) + ".reach.npz")
+    reach_file.unlink(missing_ok=True)  # a previous run's reach must not steer this one
+    max_radius = float(np.max(sphere_list(scene)[1]))
+    exchanged_total = 0
     courant_ratio = scene["time"]["courant"] / 0.3  # keep the automatic safety margin when sub-cycling
 
     def send(bodies):
@@ -115,6 +127,12 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
             forces = send(bodies)
             dem_dt = peer.exchange_time_step(dem_dt)
             substeps_total += n_sub
+            exchanged_total += len(bodies)
+            if reach_steps and sim.step_count % reach_steps == 0:
+                liquid = np.asarray(sim.position)[np.asarray(sim.kind) == 0]
+                width = cell_width(sim.config.fluid.smoothing_length, max_radius,
+                                   2 * sim.diagnostics()["max_speed"] + 1e-3, reach_steps, dem_dt)
+                write_occupancy(reach_file, liquid, width)
             now = wallclock.perf_counter()
             if now - last_progress > scene["output"]["progress_interval"]:
                 d = sim.diagnostics()
@@ -128,8 +146,10 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
     result_file.snapshot(sim)
     stats = peer.stats()
     result_file.f.attrs["exchange_stats"] = stats["summary"]
+    result_file.f.attrs["mean_exchanged_spheres"] = exchanged_total / max(1, stats["exchanges"] - 1)
     result_file.f.attrs["stage_seconds"] = str(sim.stage_seconds())
     result_file.finish(status, message, wall, sim.step_count, sim)
+    reach_file.unlink(missing_ok=True)
     if status == "unstable":  # output is safe on disk; now stop YADE too, which waits in its exchange
         peer.abort(f"fluid side unstable: {message}", 3)
     log(f"{status}: t = {sim.time:.4g} s, {sim.step_count} liquid steps ({substeps_total} in coupled steps), "
