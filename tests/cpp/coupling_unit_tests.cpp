@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+
+#include "check.hpp"
 #include <limits>
 #include <random>
 #include <string>
@@ -20,18 +22,6 @@
 
 using namespace sphdem;
 using namespace sphdem::coupling;
-static int failures = 0, passes = 0;
-#define CHECK(cond, ...)                               \
-  do {                                                 \
-    if (cond) {                                        \
-      ++passes;                                        \
-    } else {                                           \
-      ++failures;                                      \
-      std::printf("FAIL %s:%d: ", __FILE__, __LINE__); \
-      std::printf(__VA_ARGS__);                        \
-      std::printf("\n");                               \
-    }                                                  \
-  } while (0)
 
 static bool close(double a, double b, double rel, double abs_floor = 0.0) {
   return std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b)) + abs_floor;
@@ -453,6 +443,5 @@ int main() {
   far_spheres_do_nothing();
   thread_count_independent();
   spheres_reset_between_density_and_forces();
-  std::printf("coupling_unit_tests: %d passed, %d failed\n", passes, failures);
-  return failures ? 1 : 0;
+  return sphdem_test::report();
 }

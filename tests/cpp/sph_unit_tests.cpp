@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+
+#include "check.hpp"
 #include <random>
 
 #include "sphdem/cubic_spline_kernel.hpp"
@@ -11,18 +13,6 @@
 #include "sphdem/tait_eos.hpp"
 
 using namespace sphdem;
-static int failures = 0, passes = 0;
-#define CHECK(cond, ...)                                     \
-  do {                                                       \
-    if (cond) {                                              \
-      ++passes;                                              \
-    } else {                                                 \
-      ++failures;                                            \
-      std::printf("FAIL %s:%d: ", __FILE__, __LINE__);       \
-      std::printf(__VA_ARGS__);                              \
-      std::printf("\n");                                     \
-    }                                                        \
-  } while (0)
 
 static void kernel_normalisation() {
   // Integral of W over its support: 4 pi int_0^2h W r^2 dr = 1 (Simpson, 2000 intervals).
@@ -137,6 +127,5 @@ int main() {
   tait_round_trip();
   pair_terms_are_antisymmetric();
   neighbour_list_matches_brute_force();
-  std::printf("%d passed, %d failed\n", passes, failures);
-  return failures ? 1 : 0;
+  return sphdem_test::report();
 }
