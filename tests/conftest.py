@@ -24,3 +24,20 @@ def load_scene(name: str, **overrides):
 @pytest.fixture
 def scene_loader():
     return load_scene
+
+
+def pytest_sessionstart(session):
+    session.config._sphdem_start = __import__("time").time()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    # Tests that kill YADE on purpose (fault injection, timeouts) leave its empty temp dirs behind.
+    import glob
+    import os
+    start = getattr(session.config, "_sphdem_start", None)
+    for d in glob.glob("/tmp/yade-*"):
+        try:
+            if start and os.path.getmtime(d) >= start and not os.listdir(d):
+                os.rmdir(d)
+        except OSError:
+            pass

@@ -34,4 +34,7 @@ for _ in range(steps):
     O.step()
 print(f"dem_only: {len(radii)} spheres, {1e3 * (time.perf_counter() - start) / steps:.4f} ms/step", flush=True)
 import os
+import shutil
+
+shutil.rmtree(os.path.dirname(O.tmpFilename()), ignore_errors=True)  # os._exit skips YADE's clean-up
 os._exit(0)

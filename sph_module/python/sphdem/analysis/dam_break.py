@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,10 @@ REFERENCE_DIR = Path(__file__).resolve().parents[4].parent / "shared" / "referen
 
 
 def reference_dir() -> Path:
-    """../shared/reference/dam-break beside the checkout (the workplace's read-only reference data)."""
-    for candidate in (REFERENCE_DIR, Path(__file__).resolve().parents[4] / "shared" / "reference" / "dam-break"):
+    """../shared/reference/dam-break beside the checkout (the workplace's read-only reference data),
+    or $SPHDEM_REFERENCE_DIR."""
+    env = os.environ.get("SPHDEM_REFERENCE_DIR")
+    for candidate in ([Path(env)] if env else []) + [REFERENCE_DIR]:
         if candidate.is_dir():
             return candidate
     raise FileNotFoundError(f"dam-break reference data not found (looked for {REFERENCE_DIR})")

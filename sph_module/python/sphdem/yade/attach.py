@@ -136,6 +136,16 @@ def set_bodies(ids, fc=None):
     fc.setIdList(ids)
 
 
+def _remove_yade_temp_dir():
+    """os._exit skips YADE's own clean-up, which would leave an empty /tmp/yade-XXXX per run."""
+    try:
+        import shutil
+        from yade import O
+        shutil.rmtree(os.path.dirname(O.tmpFilename()), ignore_errors=True)
+    except Exception:  # clean-up only; never let it mask the exit code
+        pass
+
+
 def finish(code=0):
     """End the coupled run cleanly and exit YADE with ``code`` (does not return).
 
@@ -150,6 +160,7 @@ def finish(code=0):
         _MPI.Finalize()
     sys.stdout.flush()
     sys.stderr.flush()
+    _remove_yade_temp_dir()
     os._exit(int(code))
 
 
@@ -158,4 +169,5 @@ def abort(msg, code=1):
     ends the fluid ranks too (they would otherwise wait for the next exchange)."""
     _log("FATAL: " + str(msg))
     sys.stdout.flush()
+    _remove_yade_temp_dir()
     os._exit(int(code) or 1)
