@@ -35,7 +35,7 @@ def pytest_sessionfinish(session, exitstatus):
     import glob
     import os
     start = getattr(session.config, "_sphdem_start", None)
-    for d in glob.glob("/tmp/yade-*"):
+    for d in glob.glob(os.path.join(__import__("tempfile").gettempdir(), "yade-*")):
         try:
             if start and os.path.getmtime(d) >= start and not os.listdir(d):
                 os.rmdir(d)

@@ -1,5 +1,5 @@
 # Fluid side of YADE's FoamCoupling protocol (no SPH code here).
-# Standalone:        cmake -S coupling/yade -B /tmp/yadepeer && cmake --build /tmp/yadepeer -j1
+# Standalone:        cmake -S coupling/yade -B build-peer && cmake --build build-peer -j1
 # From a parent:     add_subdirectory(coupling/yade)   -> build/coupling/yade/yade_constant_force_peer
 cmake_minimum_required(VERSION 3.16)
 

@@ -106,13 +106,15 @@ def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = Tr
 
 
 def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] | tuple = (), block: bool = True,
-           plot: bool = True, timeout_s: float | None = None, **fit_args) -> dict:
+           plot: bool = True, timeout_s: float | None = None, control: str | Path | None = None, **fit_args) -> dict:
     """U-tube through a porous block (paper sec 3.2): runs studies/u_tube/<scene_file> coupled with YADE
     (sphdem.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
     (rate, R^2, window, K, permeability k, C of eq 29, or the envelope fit when the tube oscillates)
     with the wall time. `sets` are --set overrides ('coupling.darcy_constant=1e-2'). block=False is the
     control without the porous block: the solids are removed and the scene runs through `sphdem run`
-    (no YADE), the liquid filling the block's place."""
+    (no YADE), the liquid filling the block's place. `control`: the HDF5 of such a control run; its
+    manometer frequency then corrects the eq 27 K for inertia (`inertia_corrected`), or, for an
+    oscillating run, its envelope rate is subtracted to give the block's own share (`block_share`)."""
     import time as wallclock
 
     from sphdem.analysis import u_tube as analysis
@@ -138,7 +140,7 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
                "wall_time_s": wall, "output": str(out)}
     if not out.exists():
         return summary
-    result = analysis.report(out, workdir / f"{tag}.png" if plot else None, **fit_args)
+    result = analysis.report(out, workdir / f"{tag}.png" if plot else None, control_path=control, **fit_args)
     run_status = result.pop("status")
     if status == "completed":
         status = run_status

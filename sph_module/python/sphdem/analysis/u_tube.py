@@ -162,15 +162,18 @@ def envelope(t: np.ndarray, dh: np.ndarray, floor: float) -> tuple[np.ndarray, n
 
 
 def fit(levels: dict, start_fraction: float = 0.7, floor_fraction: float = 0.1,
-        window: tuple[float, float] | None = None) -> dict:
-    """The eq 27 fit (or the envelope fit of an oscillation) of a leg_levels() result; see the module doc."""
+        window: tuple[float, float] | None = None, omega0_squared: float | None = None) -> dict:
+    """The eq 27 fit (or the envelope fit of an oscillation) of a leg_levels() result; see the module doc.
+    omega0_squared [1/s^2] (e.g. from a run without the block) adds `inertia_corrected` to a monotonic
+    fit: the slow root s of the manometer equation gives gamma = s + omega0^2 / s and
+    K = omega0^2 L / (2 gamma), which eq 27's K = s L / 2 approaches when gamma >> omega0."""
     t, dh = levels["time"], levels["delta_h"]
     geo = levels["geometry"]
     dh0 = float(dh[0])
     floor = max(floor_fraction * abs(dh0), 5 * levels["level_resolution"])
     L = geo.get("block_length")
     phi, r = geo.get("solid_fraction"), geo.get("sphere_radius")
-    out = {"delta_h0": dh0, "floor": floor, "block_length": L, "solid_fraction": phi, "sphere_radius": r,
+    out = {"delta_h0": dh0, "floor": floor, "block_length": L, "solid_fraction": phi, "sphere_radius": r, "nu": levels["nu"],
            "liquid_fraction_in_block": levels["liquid_fraction_in_block"], "t_end": float(t[-1])}
     oscillating = bool(np.any(dh * np.sign(dh0) < -floor))
     out["regime"] = "oscillating" if oscillating else "monotonic"
@@ -201,6 +204,10 @@ def fit(levels: dict, start_fraction: float = 0.7, floor_fraction: float = 0.1,
         out.update(rate=rate, r2=r2, fit_delta_h0=float(math.exp(a)), eq27_applies=True)
         if L:
             out.update(_permeability(rate * L / 2, levels["nu"], phi, r))
+            if omega0_squared and rate > 0:
+                gamma = rate + omega0_squared / rate
+                out["inertia_corrected"] = {"omega0_squared": omega0_squared, "gamma": gamma,
+                                            **_permeability(omega0_squared * L / (2 * gamma), levels["nu"], phi, r)}
         return out
     # Oscillating: envelope and half periods.
     te, pe, tc = envelope(t, dh, floor)
@@ -223,6 +230,22 @@ def fit(levels: dict, start_fraction: float = 0.7, floor_fraction: float = 0.1,
     else:
         out.update(rate=float("nan"), r2=float("nan"), message="fewer than 3 extrema: run longer for an envelope")
     return out
+
+
+def block_share(result: dict, control: dict) -> dict | None:
+    """The block's own resistance when both the run and its control (no block) oscillate: the control's
+    envelope rate is the tube's other losses (walls, artificial viscosity, free surfaces), so
+    gamma_block = 2 (sigma - sigma_control) and K = omega0^2 L / (2 gamma_block)."""
+    if result.get("regime") != "oscillating" or control.get("regime") != "oscillating":
+        return None
+    sigma, sigma_c = result.get("rate", float("nan")), control.get("rate", float("nan"))
+    w2 = result.get("omega0_squared")
+    L = result.get("block_length")
+    if not (np.isfinite(sigma) and np.isfinite(sigma_c) and w2 and L) or sigma <= sigma_c:
+        return {"sigma_block": sigma - sigma_c, "message": "the block adds no measurable damping"}
+    gamma = 2 * (sigma - sigma_c)
+    return {"sigma_block": sigma - sigma_c, "gamma_block": gamma,
+            **_permeability(w2 * L / (2 * gamma), result["nu"], result.get("solid_fraction"), result.get("sphere_radius"))}
 
 
 def plot(levels: dict, result: dict, path: str | Path, title: str = "", control: dict | None = None) -> str:
@@ -274,6 +297,14 @@ def report(path: str | Path, png: str | Path | None = None, control_path: str | 
     if control_path is not None:
         control = leg_levels(control_path)
         result["control"] = fit(control, **fit_args)
+        c = result["control"]
+        if c.get("regime") == "oscillating" and np.isfinite(c.get("rate", np.nan)) and "period" in c:
+            w2 = (2 * math.pi / c["period"]) ** 2 + c["rate"] ** 2
+            if result["regime"] == "monotonic":
+                result = {**fit(levels, omega0_squared=w2, **fit_args), **{k: result[k] for k in
+                          ("status", "fluid_wall_time_s", "dx", "coupling", "control")}}
+            else:
+                result["block_share"] = block_share(result, c)
     if png is not None:
         result["plot"] = plot(levels, result, png, control=control)
     return result

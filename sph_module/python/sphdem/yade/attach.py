@@ -9,7 +9,7 @@ Import this INSIDE yade's Python (the DEM script run by ``yade -x``). Typical sc
     O.run(n, True)
     attach.finish()                        # unambiguous terminate, MPI_Finalize, exit; no return
 
-Protocol facts this relies on: /work/shared/notes/yade-foamcoupling-protocol.md (Debian yade
+Protocol facts this relies on: ../shared/notes/yade-foamcoupling-protocol.md (Debian yade
 2023.02a). YADE is world rank 0, the fluid ranks are 1..P.
 """
 import os
@@ -137,7 +137,7 @@ def set_bodies(ids, fc=None):
 
 
 def _remove_yade_temp_dir():
-    """os._exit skips YADE's own clean-up, which would leave an empty /tmp/yade-XXXX per run."""
+    """os._exit skips YADE's own clean-up, which would leave an empty yade-XXXX temp dir per run."""
     try:
         import shutil
         from yade import O
