@@ -3,9 +3,10 @@
 Levels. Each leg's free-surface height is taken from the liquid VOLUME above the channel roof in that
 leg, H = z_roof + N V_p / A_leg (V_p = m / rho0 the particles' volume at rest, A_leg the leg's
 cross-section, N the number of particles above the roof plane, each counted with the part of its
-height-dx cell above the plane, so that a lattice layer crossing the plane counts smoothly). It is the quantity eq 27's derivation balances (volume flux through
-the block = rate of change of the leg volumes), it resolves V_p / A_leg (0.01 m at dx = 1 m,
-0.08 m at dx = 2 m) instead of dx, and it is blind to single splashed particles. The highest particle
+height-dx cell above the plane, so that a lattice layer crossing the plane counts smoothly). It is
+the quantity eq 27's derivation balances (volume flux through the block = rate of change of the leg
+volumes), it resolves V_p / A_leg (0.01 m at dx = 1 m, 0.08 m at dx = 2 m) instead of dx, and it is
+blind to single splashed particles. The highest particle
 of each leg is returned too (`left_max`, `right_max`) as a check; it lies about dx/2 below the
 volume level (the lattice top is the surface minus dx/2) and jumps with splashes. m / rho_i per
 particle would be biased: the summation density is short near the free surface (by ~10 %), which
@@ -241,7 +242,9 @@ def block_share(result: dict, control: dict) -> dict | None:
     sigma, sigma_c = result.get("rate", float("nan")), control.get("rate", float("nan"))
     w2 = result.get("omega0_squared")
     L = result.get("block_length")
-    if not (np.isfinite(sigma) and np.isfinite(sigma_c) and w2 and L) or sigma <= sigma_c:
+    if not (np.isfinite(sigma) and np.isfinite(sigma_c) and w2 and L):
+        return {"message": "no envelope fit for the run or its control (fewer than 3 extrema)"}
+    if sigma <= sigma_c:
         return {"sigma_block": sigma - sigma_c, "message": "the block adds no measurable damping"}
     gamma = 2 * (sigma - sigma_c)
     return {"sigma_block": sigma - sigma_c, "gamma_block": gamma,
