@@ -55,6 +55,9 @@ def main(argv=None) -> int:
     cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
     cal = sub.add_parser("calibrate", help="fit the coupling constants from the paper's benchmarks")
     cal.add_argument("--full", action="store_true", help="paper-size settling box (long)")
+    cal.add_argument("--only", choices=("viscous", "darcy"), help="calibrate one constant only")
+    cal.add_argument("--darcy-target", type=float, default=1 / 45,
+                     help="eq-29 C the U-tube must show (default 1/45, Kozeny-Carman)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
     sub.add_parser("keys", help="list every scene key with its default and unit")
@@ -69,7 +72,7 @@ def main(argv=None) -> int:
             return 0
         if args.command == "calibrate":
             from sphdem.calibration import main as calibrate
-            return calibrate(args.full)
+            return calibrate(args.full, args.only, args.darcy_target)
         if args.command == "coupled":
             from sphdem.coupled_run import run_coupled_scene
             return run_coupled_scene(args.scene, args.out, args.set, args.timeout)
