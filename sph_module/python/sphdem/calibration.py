@@ -45,11 +45,12 @@ def settling_speed(scene_file: Path, k_visc: float, workdir: Path, sets: list[st
 def calibrate_viscous_multiplier(full: bool = False, tolerance: float = 0.01, max_runs: int = 5,
                                  start: float = PAPER_VALUES["viscous_multiplier"]) -> dict:
     scene_file = STUDIES / "settling_sphere" / ("scene_full.json" if full else "scene.json")
-    history = []
+    history, curves = [], {}
     k = start
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(max_runs):
             r = settling_speed(scene_file, k, Path(tmp))
+            curves[f"k_visc = {k:.3f}: V = {r['terminal_velocity']:.4f} m/s"] = r
             history.append({"viscous_multiplier": k, "terminal_velocity": r["terminal_velocity"],
                             "relative_error": r["relative_error"], "spread": r["spread"]})
             print(f"[calibrate] k_visc = {k:.4f}: V = {r['terminal_velocity']:.4f} m/s, Stokes {r['stokes_velocity']:.4f} "
@@ -64,7 +65,9 @@ def calibrate_viscous_multiplier(full: bool = False, tolerance: float = 0.01, ma
                 slope = math.log(b["terminal_velocity"] / a["terminal_velocity"]) / math.log(b["viscous_multiplier"] / a["viscous_multiplier"])
             k = k * (r["stokes_velocity"] / r["terminal_velocity"]) ** (1.0 / slope)
     best = min(history, key=lambda h: abs(h["relative_error"]))
-    return {"viscous_multiplier": best["viscous_multiplier"], "case": str(scene_file.relative_to(STUDIES.parent)),
+    plot_path = STUDIES.parent / "docs" / "validation" / "settling_sphere.png"
+    settling.plot(curves, r["stokes_velocity"], plot_path)
+    return {"viscous_multiplier": best["viscous_multiplier"], "plot": str(plot_path.relative_to(STUDIES.parent)), "case": str(scene_file.relative_to(STUDIES.parent)),
             "target": "Stokes velocity, eq 26 (unbounded liquid)", "stokes_velocity": r["stokes_velocity"],
             "wall_factor_haberman_sayre": r.get("wall_factor"), "runs": history}
 

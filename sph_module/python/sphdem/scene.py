@@ -172,6 +172,22 @@ def _unit(vec, path):
     return [v / norm for v in vec]
 
 
+def _box(spec: dict, p: str) -> dict:
+    box = {"lo": _vector(spec["lo"], p + ".lo"), "hi": _vector(spec["hi"], p + ".hi")}
+    if any(h <= l for l, h in zip(box["lo"], box["hi"])):
+        raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
+    return box
+
+
+def _cylinder(spec: dict, p: str, with_length: bool) -> dict:
+    cyl = {"center": _vector(spec["center"], p + ".center"),
+           "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
+           "radius": _number(spec["radius"], p + ".radius", positive=True, unit="m")}
+    if with_length:
+        cyl["length"] = _number(spec["length"], p + ".length", positive=True, unit="m")
+    return cyl
+
+
 def validate(raw: dict) -> dict:
     """Returns the scene with defaults filled in and every value checked."""
     s = _fill(raw, SCHEMA, "")
@@ -190,15 +206,7 @@ def validate(raw: dict) -> dict:
     for k, entry in enumerate(liq["regions"]):
         kind, spec = _shape(entry, f"liquid.regions[{k}]", REGION_SHAPES)
         p = f"liquid.regions[{k}].{kind}"
-        if kind == "box":
-            spec = {"lo": _vector(spec["lo"], p + ".lo"), "hi": _vector(spec["hi"], p + ".hi")}
-            if any(h <= l for l, h in zip(spec["lo"], spec["hi"])):
-                raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
-        else:
-            spec = {"center": _vector(spec["center"], p + ".center"),
-                    "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
-                    "radius": _number(spec["radius"], p + ".radius", positive=True, unit="m"),
-                    "length": _number(spec["length"], p + ".length", positive=True, unit="m")}
+        spec = _box(spec, p) if kind == "box" else _cylinder(spec, p, with_length=True)
         regions.append({kind: spec})
     liq["regions"] = regions
 
@@ -213,13 +221,9 @@ def validate(raw: dict) -> dict:
             spec = {"point": _vector(spec["point"], p + ".point"),
                     "normal": _unit(_vector(spec["normal"], p + ".normal"), p + ".normal")}
         elif kind == "box_outside":
-            spec = {"lo": _vector(spec["lo"], p + ".lo"), "hi": _vector(spec["hi"], p + ".hi")}
-            if any(h <= l for l, h in zip(spec["lo"], spec["hi"])):
-                raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
+            spec = _box(spec, p)
         else:
-            spec = {"center": _vector(spec["center"], p + ".center"),
-                    "axis": _unit(_vector(spec["axis"], p + ".axis"), p + ".axis"),
-                    "radius": _number(spec["radius"], p + ".radius", positive=True, unit="m")}
+            spec = _cylinder(spec, p, with_length=False)
         walls.append({"name": name, kind: spec})
     s["walls"] = walls
 
