@@ -58,7 +58,7 @@ def plot(runs: dict, v_stokes: float, out_png) -> None:
     ax.set_ylim(0, 3 * v_stokes)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("settling speed [m/s]")
-    ax.set_title("Single sphere settling (R = 0.5 m, 5000 in 1000 kg/m3, nu = 10 m2/s)")
+    ax.set_title("Single sphere settling (paper sec 3.1)\nR = 0.5 m, 5000 in 1000 kg/m3, nu = 10 m2/s", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
