@@ -22,6 +22,15 @@ py::array view(std::vector<T>& data, std::size_t rows, std::size_t cols, py::han
   return py::array_t<T>({rows, cols}, {cols * sizeof(T), sizeof(T)}, data.data(), owner);
 }
 
+// A property getter giving the zero-copy view of one particle field (`cols` values per particle).
+template <class T>
+auto array_view(std::vector<T> ParticleArrays::*field, std::size_t cols) {
+  return [field, cols](py::object self) {
+    auto& p = self.cast<Simulation&>().particles();
+    return view(p.*field, p.count, cols, self);
+  };
+}
+
 template <class T>
 std::vector<T> flat(const py::array_t<T, py::array::c_style | py::array::forcecast>& a, std::size_t expected,
                     const char* name) {
@@ -165,37 +174,13 @@ PYBIND11_MODULE(_core, m) {
         out["dt_bound"] = d.dt_bound;
         return out;
       })
-      .def_property_readonly("position", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.position, p.count, 3, self);
-      })
-      .def_property_readonly("velocity", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.velocity, p.count, 3, self);
-      })
-      .def_property_readonly("acceleration", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.acceleration, p.count, 3, self);
-      })
-      .def_property_readonly("density", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.density, p.count, 1, self);
-      })
-      .def_property_readonly("pressure", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.pressure, p.count, 1, self);
-      })
-      .def_property_readonly("mass", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.mass, p.count, 1, self);
-      })
-      .def_property_readonly("kind", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.kind, p.count, 1, self);
-      })
-      .def_property_readonly("id", [](py::object self) {
-        auto& p = self.cast<Simulation&>().particles();
-        return view(p.id, p.count, 1, self);
-      });
+      .def_property_readonly("position", array_view(&ParticleArrays::position, 3))
+      .def_property_readonly("velocity", array_view(&ParticleArrays::velocity, 3))
+      .def_property_readonly("acceleration", array_view(&ParticleArrays::acceleration, 3))
+      .def_property_readonly("density", array_view(&ParticleArrays::density, 1))
+      .def_property_readonly("pressure", array_view(&ParticleArrays::pressure, 1))
+      .def_property_readonly("mass", array_view(&ParticleArrays::mass, 1))
+      .def_property_readonly("kind", array_view(&ParticleArrays::kind, 1))
+      .def_property_readonly("id", array_view(&ParticleArrays::id, 1));
   sphdem::coupling::bind_coupling(m);  // SphDemCoupling, ExternalTerm (needs Domain, FluidModel, Simulation bound)
 }
