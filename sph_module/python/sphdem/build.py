@@ -283,14 +283,18 @@ def make_config(scene: dict, particles: dict) -> _core.SimulationConfig:
     cfg.walls = [wall_primitive(w) for w in scene["walls"]]
 
     wm = scene["wall_model"]
-    if wm["type"] == "spring_dashpot" and scene["walls"]:
+    # Spring-dashpot contact: the wall model itself, or, behind dummy particles, a backstop that acts
+    # only on a liquid particle closer than dx/4 to the wall (the liquid normally stands dx/2 off it),
+    # so a particle the dummy pressure failed to hold (at corners, under a deep column) cannot leak.
+    backstop = wm["type"] == "dummy_particles" and wm["backstop"]
+    if scene["walls"] and (wm["type"] == "spring_dashpot" or backstop):
         law = _core.WallContactLaw()
         m = float(particles["mass"][0])
         law.stiffness = wm["stiffness"] or 0.5 * liq["rest_density"] * liq["sound_speed"] ** 2 * dx
         e = wm["restitution"]
         # eq 11 with m_eff = m for a wall: c_n = 2 sqrt(m k) |ln e| / sqrt(ln^2 e + pi^2)
         law.damping = 2 * math.sqrt(m * law.stiffness) * abs(math.log(e)) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
-        law.contact_radius = wm["contact_radius"] or 0.5 * dx
+        law.contact_radius = wm["contact_radius"] or (0.25 if backstop else 0.5) * dx
         cfg.wall_contact = law
 
     t = cfg.time

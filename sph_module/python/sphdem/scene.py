@@ -43,6 +43,8 @@ SCHEMA = {
     "wall_model": {
         "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
         "layers": (3, "dummy particle layers behind each wall (>= 2h/dx)"),
+        "backstop": (True, "with dummy particles: also a spring-dashpot contact within dx/4 of the wall, "
+                           "so no liquid particle can leak through"),
         "stiffness": (None, "spring-dashpot k_n [N/m]; default 0.5 rho0 c0^2 dx (<= 1 % overlap)"),
         "restitution": (0.5, "spring-dashpot coefficient of restitution e_n (eq 11)"),
         "contact_radius": (None, "spring-dashpot contact radius [m]; default dx/2"),
@@ -239,6 +241,8 @@ def validate(raw: dict) -> dict:
     for key in ("stiffness", "contact_radius"):
         if wm[key] is not None:
             wm[key] = _number(wm[key], f"wall_model.{key}", positive=True)
+    if not isinstance(wm["backstop"], bool):
+        raise SceneError("scene key 'wall_model.backstop' must be true or false")
     wm["restitution"] = _number(wm["restitution"], "wall_model.restitution", positive=True)
     if wm["restitution"] > 1:
         raise SceneError(f"scene key 'wall_model.restitution' = {wm['restitution']}: must be in (0, 1]")
