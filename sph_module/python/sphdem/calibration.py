@@ -26,6 +26,7 @@ from pathlib import Path
 
 from sphdem import scene as scene_mod
 from sphdem.analysis import settling
+from sphdem.cli import overrides_from
 from sphdem.coupled_run import run_coupled_scene
 from sphdem.solids import CALIBRATION_FILE, PAPER_VALUES
 
@@ -38,7 +39,7 @@ def settling_speed(scene_file: Path, k_visc: float, workdir: Path, sets: list[st
     code = run_coupled_scene(scene_file, out, sets, timeout_s=3600)
     if code != 0:
         raise RuntimeError(f"settling run with k_visc = {k_visc} failed (exit {code})")
-    scene = scene_mod.load(scene_file, {s.split("=")[0]: json.loads(s.split("=", 1)[1]) for s in sets})
+    scene = scene_mod.load(scene_file, overrides_from(sets))
     return settling.report(out, scene)
 
 

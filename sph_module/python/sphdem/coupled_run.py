@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from sphdem import scene as scene_mod
+from sphdem.cli import overrides_from
 from sphdem.yade.launcher import build_command, mpi_env
 
 REPO = Path(__file__).resolve().parents[3]
@@ -36,7 +37,7 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     # Both programs run in the repository; paths the user gave relative to where they are must not
     # change meaning there.
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
-    scene = scene_mod.load(scene_path, _overrides(sets))  # fail here, before MPI starts, on a bad scene
+    scene = scene_mod.load(scene_path, overrides_from(sets))  # fail here, before MPI starts, on a bad scene
     if not scene["solids"]["spheres"] and not scene["solids"]["lattices"]:
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")
@@ -52,8 +53,3 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     except subprocess.TimeoutExpired:
         print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
         return 124
-
-
-def _overrides(sets):
-    from sphdem.cli import overrides_from
-    return overrides_from(sets)

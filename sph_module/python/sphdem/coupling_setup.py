@@ -8,14 +8,10 @@ from sphdem.solids import coupling_values
 def make_coupling(scene: dict, sim) -> tuple:
     """(SphDemCoupling attached to `sim`, the resolved coupling values with their sources)."""
     values = coupling_values(scene)
-    params = _core.CouplingParameters.from_fluid(sim_fluid(sim))
+    params = _core.CouplingParameters.from_fluid(sim.config.fluid)
     params.darcy_constant = values["darcy_constant"]
     params.viscous_multiplier = values["viscous_multiplier"]
     params.validate()
     coupling = _core.SphDemCoupling(params)
     coupling.attach(sim)
     return coupling, values
-
-
-def sim_fluid(sim):
-    return sim.config.fluid
