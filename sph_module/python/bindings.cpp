@@ -77,8 +77,12 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("point", &WallPrimitive::point)
       .def_readwrite("normal", &WallPrimitive::normal)
       .def_readwrite("radius", &WallPrimitive::radius)
-      .def_readwrite("half_size", &WallPrimitive::half_size, "box: half extents [m]")
-      .def_readwrite("velocity", &WallPrimitive::velocity)
+      .def_readwrite("half_size", &WallPrimitive::half_size, "box: half extents along its axes [m]")
+      .def_readwrite("axes", &WallPrimitive::axes, "box: its axes as matrix columns")
+      .def_readwrite("velocity", &WallPrimitive::velocity, "[m/s]")
+      .def_readwrite("angular_velocity", &WallPrimitive::angular_velocity, "[rad/s] about rotation_centre")
+      .def_readwrite("rotation_centre", &WallPrimitive::rotation_centre, "[m]")
+      .def("velocity_at", &WallPrimitive::velocity_at, py::arg("x"), "surface velocity at x [m/s]")
       .def_readwrite("name", &WallPrimitive::name)
       .def("signed_distance", [](const WallPrimitive& w, const Eigen::Vector3d& x) {
         Eigen::Vector3d n;
@@ -144,6 +148,8 @@ PYBIND11_MODULE(_core, m) {
       .def("end_step", &Simulation::end_step, py::call_guard<py::gil_scoped_release>(),
            "second half: rates at t + dt, kick, invariant checks, next dt")
       .def("refresh_rates", &Simulation::refresh_rates, py::call_guard<py::gil_scoped_release>())
+      .def("set_wall", &Simulation::set_wall, py::arg("index"), py::arg("wall"),
+           "move wall `index` (same shape): pose and rigid velocity for the next force evaluation")
       .def("set_time_step", &Simulation::set_time_step, py::arg("dt"),
            "impose the next step [s]; refused above the stable limit")
       .def_property_readonly("config", &Simulation::config, py::return_value_policy::reference_internal)

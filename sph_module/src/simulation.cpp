@@ -288,6 +288,17 @@ void Simulation::set_time_step(double dt) {
   dt_ = dt;
 }
 
+void Simulation::set_wall(std::size_t index, const WallPrimitive& wall) {
+  if (index >= config_.walls.size())
+    throw_parameter("wall index", double(index), "must be < the number of walls (" + std::to_string(config_.walls.size()) + ")");
+  if (wall.shape != config_.walls[index].shape)
+    throw_parameter("shape of wall '" + config_.walls[index].name + "'", "changed", "a moving wall keeps its shape");
+  const double orthonormality = (wall.axes.transpose() * wall.axes - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!(orthonormality < 1e-9))
+    throw_parameter("axes of wall '" + wall.name + "'", orthonormality, "must be orthonormal (deviation < 1e-9)");
+  config_.walls[index] = wall;
+}
+
 long Simulation::advance(double end_time, long max_steps) {
   long taken = 0;
   while (time_ < end_time * (1.0 - 1e-12) && taken < max_steps) {

@@ -20,7 +20,7 @@ void add_wall_contact_forces(const ParticleArrays& p, const std::vector<WallPrim
       const double gap = wall.signed_distance(xi, normal);
       if (gap >= law.contact_radius) continue;
       const double overlap = law.contact_radius - gap;
-      const double approach = (ui - wall.velocity).dot(normal);
+      const double approach = (ui - wall.velocity_at(xi)).dot(normal);
       const double force = law.stiffness * overlap - law.damping * approach;
       if (force <= 0.0) continue;  // a wall pushes, it never pulls
       const double a = force / p.mass[i];

@@ -60,6 +60,9 @@ class Simulation {
   void refresh_rates();
   // Imposes the next step size (a coupled run follows the DEM's step); refused above the stable limit.
   void set_time_step(double dt);
+  // Moves wall `index` (a moving blade): its pose and rigid velocity take effect from the next force
+  // evaluation. The shape must stay the same; axes must be orthonormal.
+  void set_wall(std::size_t index, const WallPrimitive& wall);
 
   void add_external_term(std::shared_ptr<ExternalTerm> term);
   Diagnostics diagnostics() const;

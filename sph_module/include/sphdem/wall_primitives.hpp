@@ -10,15 +10,25 @@
 namespace sphdem {
 
 struct WallPrimitive {
-  // box_outside: an axis-aligned solid box (obstacle); the liquid stays outside it.
+  // box_outside: a solid box (obstacle, e.g. a mixer blade plate); the liquid stays outside it.
   enum class Shape { plane, cylinder_inside, box_outside };
   Shape shape = Shape::plane;
   Eigen::Vector3d point{0, 0, 0};   // plane: a point on it; cylinder: a point on the axis; box: its centre [m]
   Eigen::Vector3d normal{0, 0, 1};  // plane: unit normal into the liquid; cylinder: unit axis
   double radius = 0.0;              // cylinder radius [m]
-  Eigen::Vector3d half_size{0, 0, 0};  // box: half extents along x, y, z [m]
-  Eigen::Vector3d velocity{0, 0, 0};  // rigid translation velocity of the surface [m/s]
+  Eigen::Vector3d half_size{0, 0, 0};  // box: half extents along its own axes [m]
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // box: its axes as columns (orthonormal)
+  // Rigid motion of the surface: velocity at x = velocity + angular_velocity x (x - rotation_centre).
+  // The pose itself is moved by whoever drives the wall (Simulation::set_wall); this is what the
+  // contact law sees as the wall's velocity.
+  Eigen::Vector3d velocity{0, 0, 0};          // [m/s]
+  Eigen::Vector3d angular_velocity{0, 0, 0};  // [rad/s]
+  Eigen::Vector3d rotation_centre{0, 0, 0};   // [m]
   std::string name;
+
+  Eigen::Vector3d velocity_at(const Eigen::Vector3d& x) const {
+    return velocity + angular_velocity.cross(x - rotation_centre);
+  }
 
   // Signed distance of x from the surface [m] and the unit normal into the liquid at the closest point.
   double signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal) const {
@@ -37,9 +47,16 @@ struct WallPrimitive {
 
   // Exact signed distance of the box (> 0 outside, in the liquid) and its gradient, which points out of
   // the box: outside, from the closest point of the box to x; inside, along the axis of the nearest face
-  // (ties go to the lowest axis; at the centre of a face-symmetric box, to +axis).
+  // (ties go to the lowest axis; at the centre of a face-symmetric box, to +axis). Computed in the box's
+  // own frame and rotated back.
   double box_outside_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal) const {
-    const Eigen::Vector3d rel = x - point;
+    Eigen::Vector3d local_normal;
+    const double d = local_box_distance(axes.transpose() * (x - point), local_normal);
+    inward_normal = axes * local_normal;
+    return d;
+  }
+
+  double local_box_distance(const Eigen::Vector3d& rel, Eigen::Vector3d& inward_normal) const {
     Eigen::Vector3d q, sign;
     for (int a = 0; a < 3; ++a) {
       q[a] = std::abs(rel[a]) - half_size[a];

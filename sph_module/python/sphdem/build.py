@@ -235,6 +235,11 @@ def make_particles(scene: dict) -> dict:
     if liq["hydrostatic_start"]:
         liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
     liquid = _outside_solids(liquid, scene)  # after compression: the holes are where the spheres are
+    if liq["count"] is not None:
+        if liq["count"] > len(liquid):
+            raise SceneError(f"liquid.count = {liq['count']}: the regions hold only {len(liquid)} particles")
+        rng = np.random.default_rng(liq["count_seed"])
+        liquid = liquid[np.sort(rng.choice(len(liquid), liq["count"], replace=False))]
     parts = [liquid]
     kinds = [np.full(len(liquid), FLUID, np.uint8)]
     if walls and scene["wall_model"]["type"] == "dummy_particles":
@@ -261,7 +266,7 @@ def make_particles(scene: dict) -> dict:
             "id": np.arange(n, dtype=np.int64), "smoothing_length": h}
 
 
-def make_config(scene: dict, particles: dict) -> _core.SimulationConfig:
+def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.SimulationConfig:
     liq = scene["liquid"]
     dx = liq["particle_spacing"]
     cfg = _core.SimulationConfig()
@@ -280,7 +285,8 @@ def make_config(scene: dict, particles: dict) -> _core.SimulationConfig:
     cfg.domain = d
     cfg.gravity = scene["gravity"]
     cfg.body_force = scene["body_force"]
-    cfg.walls = [wall_primitive(w) for w in scene["walls"]]
+    # extra_walls: primitives a driver moves during the run (mixer blades), after the scene's walls.
+    cfg.walls = [wall_primitive(w) for w in scene["walls"]] + list(extra_walls)
 
     wm = scene["wall_model"]
     # Spring-dashpot contact: the wall model itself, or, behind dummy particles, a backstop that acts
@@ -310,10 +316,10 @@ def make_config(scene: dict, particles: dict) -> _core.SimulationConfig:
     return cfg
 
 
-def make_simulation(scene: dict):
+def make_simulation(scene: dict, extra_walls=()):
     """(Simulation, particles dict) for a validated scene."""
     particles = make_particles(scene)
-    cfg = make_config(scene, particles)
+    cfg = make_config(scene, particles, extra_walls)
     sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"],
                            particles["kind"], particles["id"], cfg)
     return sim, particles

@@ -11,6 +11,7 @@ from sphdem.run import run_scene
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_SCENE = REPO / "studies" / "dam_break" / "scene.json"
+MIXER_SCENE = REPO / "studies" / "mixer" / "scene.json"
 
 
 def overrides_from(pairs: list[str]) -> dict:
@@ -46,13 +47,25 @@ def main(argv=None) -> int:
                    help="override a scene key, e.g. --set liquid.particle_spacing=0.005")
     r.add_argument("--out", type=Path, help="HDF5 output path")
     r.add_argument("--quiet", action="store_true")
-    d = sub.add_parser("demo", help="the default experiment at its small default size")
+    d = sub.add_parser("demo", help="the liquid-only dam break against Martin & Moyce (30 s)")
     d.add_argument("--out", type=Path, default=Path("out/demo.h5"))
     cp = sub.add_parser("coupled", help="run a scene with solids: YADE (DEM) + the SPH fluid program over MPI")
     cp.add_argument("scene", type=Path)
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", type=Path, required=True, help="HDF5 output of the fluid side")
     cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
+    mx = sub.add_parser("mixer", help="the default experiment: high-shear mixer (fill, coupled YADE + SPH run, plots)")
+    mx.add_argument("scene", type=Path, nargs="?", default=MIXER_SCENE)
+    mx.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    mx.add_argument("--out", type=Path, default=Path("out/mixer.h5"), help="HDF5 result (default out/mixer.h5)")
+    mx.add_argument("--timeout", type=float, default=None, help="wall-clock limit of the coupled run [s]")
+    mx.add_argument("--no-plots", action="store_true")
+    st = sub.add_parser("study", help="a parametric study: one mixer run per row of DIR/cases.csv, one comparison plot")
+    st.add_argument("study_dir", type=Path)
+    st.add_argument("--size", choices=("reduced", "paper"), default="reduced")
+    st.add_argument("--jobs", type=int, default=None, help="cases at a time (default: cores / 2)")
+    st.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override for every case")
+    st.add_argument("--timeout", type=float, default=None, help="wall-clock limit per case [s]")
     cal = sub.add_parser("calibrate", help="fit the coupling constants from the paper's benchmarks")
     cal.add_argument("--full", action="store_true", help="paper-size settling box (long)")
     cal.add_argument("--only", choices=("viscous", "darcy"), help="calibrate one constant only")
@@ -60,12 +73,19 @@ def main(argv=None) -> int:
                      help="eq-29 C the U-tube must show (default 1/45, Kozeny-Carman)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
-    sub.add_parser("keys", help="list every scene key with its default and unit")
+    k = sub.add_parser("keys", help="list every scene key with its default and unit")
+    k.add_argument("--mixer", action="store_true", help="the keys of the 'mixer' and 'dem.contact' sections")
     args = ap.parse_args(argv)
 
     try:
         if args.command == "keys":
-            print_keys(scene_mod.SCHEMA)
+            if args.mixer:
+                from sphdem.mixer.contact import CONTACT_SCHEMA
+                from sphdem.mixer.scene_section import MIXER_SCHEMA
+                print_keys(MIXER_SCHEMA, "mixer.")
+                print_keys(CONTACT_SCHEMA, "dem.contact.")
+            else:
+                print_keys(scene_mod.SCHEMA)
             return 0
         if args.command == "check":
             print(json.dumps(scene_mod.load(args.scene), indent=2))
@@ -76,6 +96,12 @@ def main(argv=None) -> int:
         if args.command == "coupled":
             from sphdem.coupled_run import run_coupled_scene
             return run_coupled_scene(args.scene, args.out, args.set, args.timeout)
+        if args.command == "study":
+            from sphdem.study import run_study
+            return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout)
+        if args.command == "mixer":
+            from sphdem.mixer.experiment import run_mixer
+            return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots)
         if args.command == "demo":
             from sphdem.analysis.dam_break import run_and_report
             return run_and_report(DEMO_SCENE, args.out)

@@ -13,6 +13,7 @@ from sphdem.yade.launcher import build_command, mpi_env
 
 REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
+MIXER_YADE_SCRIPT = REPO / "yade_scripts" / "mixer_scene.py"
 
 
 def coupled_environment(dem_threads: int) -> dict:
@@ -26,11 +27,11 @@ def coupled_environment(dem_threads: int) -> dict:
 
 
 def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: int,
-                    silence_timeout: float = 60.0) -> list[str]:
+                    silence_timeout: float = 60.0, yade_script: Path = YADE_SCRIPT) -> list[str]:
     set_args = [a for s in sets for a in ("--set", s)]
     fluid = [sys.executable, "-m", "sphdem.yade.fluid", str(scene_path), "--out", str(out),
              "--silence-timeout", str(silence_timeout), *set_args]
-    return build_command(YADE_SCRIPT, fluid, [str(scene_path), *set_args], yade_threads=dem_threads)
+    return build_command(yade_script, fluid, [str(scene_path), *set_args], yade_threads=dem_threads)
 
 
 def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None) -> int:
@@ -38,13 +39,14 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     # change meaning there.
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     scene = scene_mod.load(scene_path, overrides_from(sets))  # fail here, before MPI starts, on a bad scene
-    if not scene["solids"]["spheres"] and not scene["solids"]["lattices"]:
+    if not (scene["solids"]["spheres"] or scene["solids"]["lattices"] or scene["solids"]["packing_file"]):
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")
     if scene["dem"]["dt"] is None:
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"])
+    script = MIXER_YADE_SCRIPT if scene["mixer"] is not None else YADE_SCRIPT
+    cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"], yade_script=script)
     env = coupled_environment(scene["dem"]["threads"])
     env["SPHDEM_FLUID_OUT"] = str(out)  # where the fluid side writes the liquid's reach (sphdem/reach.py)
     print("[sphdem] " + " ".join(cmd), flush=True)

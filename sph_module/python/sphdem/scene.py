@@ -37,6 +37,9 @@ SCHEMA = {
         "hydrostatic_start": (False, "pre-compress the liquid along gravity so it starts in hydrostatic "
                                      "equilibrium (no start-up pressure wave)"),
         "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
+        "count": (None, "keep only this many of the particles the regions generate (a seeded random choice: "
+                        "a layer thinner than one lattice plane); default all"),
+        "count_seed": (1, "random seed of that choice"),
     },
     "walls": ([], "list of {'name', 'plane': {point, normal}}, {'name', 'cylinder': {center, axis, radius}} "
                   "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box)"),
@@ -74,6 +77,7 @@ SCHEMA = {
         "fixed": (False, "true: spheres are held in place by the DEM (porous block)"),
         "spheres": ([], "list of {'center': [m], 'radius': m}"),
         "lattices": ([], "list of {'lo', 'hi', 'spacing', 'radius'}: spheres on a cubic lattice in a box [m]"),
+        "packing_file": (None, "npz file of spheres (centres [m], radii [m], species): a settled bed"),
         "release_time": (0.0, "spheres are held in place until this time [s], so the liquid can settle "
                               "around them first (eq 15 raises the pressure where a sphere and the liquid "
                               "lattice do not match)"),
@@ -88,7 +92,10 @@ SCHEMA = {
     "dem": {
         "dt": (None, "DEM time step [s]; default: 0.2 x the fluid's stable step at t = 0"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
+        "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/mixer/contact.py); filled in by "
+                          "the mixer section"),
     },
+    "mixer": (None, "high-shear mixer experiment (sphdem/mixer/scene_section.py: `python3 -m sphdem keys --mixer`)"),
     "stability": {
         "max_density_ratio": (1.5, "rho/rho0 above which the run stops as unstable"),
         "max_mach": (1.0, "|v|/c0 above which the run stops as unstable"),
@@ -198,6 +205,8 @@ def validate(raw: dict) -> dict:
                       ("kinematic_viscosity", "m^2/s"), ("particle_spacing", "m"),
                       ("smoothing_length_factor", "")]:
         liq[key] = _number(liq[key], f"liquid.{key}", positive=True, unit=unit)
+    if liq["count"] is not None and (not isinstance(liq["count"], int) or liq["count"] < 1):
+        raise SceneError(f"scene key 'liquid.count' = {liq['count']!r}: must be an integer >= 1")
     liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
     liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
     if not isinstance(liq["hydrostatic_start"], bool):
@@ -325,6 +334,9 @@ def load(path: str | Path, overrides: dict | None = None) -> dict:
         raise SceneError(f"scene file {path} is not valid JSON: {err}") from None
     for dotted, value in (overrides or {}).items():
         set_dotted(raw, dotted, value)
+    if raw.get("mixer") is not None:
+        from sphdem.mixer.scene_section import expand  # the mixer derives walls, liquid and solids
+        raw = expand(raw)
     return validate(raw)
 
 

@@ -18,6 +18,10 @@ PAPER_VALUES = {"viscous_multiplier": 3.08, "darcy_constant": 8.07e-7}
 def sphere_list(scene: dict) -> tuple[np.ndarray, np.ndarray]:
     """(centres (n, 3) [m], radii (n,) [m]) of every solid sphere of the scene, in a fixed order."""
     centres, radii = [], []
+    if scene["solids"]["packing_file"]:
+        with np.load(scene["solids"]["packing_file"]) as bed:
+            centres.extend(bed["centres"].tolist())
+            radii.extend(bed["radii"].tolist())
     for sphere in scene["solids"]["spheres"]:
         centres.append(sphere["center"])
         radii.append(sphere["radius"])

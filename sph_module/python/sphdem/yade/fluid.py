@@ -24,6 +24,7 @@ from sphdem import _core, scene as scene_mod
 from sphdem.build import make_simulation
 from sphdem.cli import overrides_from
 from sphdem.coupling_setup import make_coupling
+from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
 from sphdem.output import ResultFile
 from sphdem.reach import cell_width, write_occupancy
 from sphdem.solids import sphere_list
@@ -65,13 +66,15 @@ class CoupledRecorder:
 
 
 def run(scene: dict, out_path: str, silence_timeout: float) -> int:
-    sim, particles = make_simulation(scene)
+    mixer = scene["mixer"] is not None
+    sim, particles = make_simulation(scene, blade_walls(scene) if mixer else ())
     coupling, values = make_coupling(scene, sim)
     log(f"{int((particles['kind'] == 0).sum())} liquid particles; k_visc = {values['viscous_multiplier']} "
         f"({values['viscous_multiplier_source']}), C = {values['darcy_constant']} m^2 ({values['darcy_constant_source']})")
     peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)
     result_file = ResultFile(out_path, scene, particles, sim)
     result_file.f.attrs["coupling"] = str(values)
+    side = MixerFluidSide(scene, sim, result_file, len(scene["walls"])) if mixer else None
 
     bodies = peer.receive_bodies()
     if bodies is None:
@@ -103,6 +106,8 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
                 result_file.sample(sim.diagnostics())
                 recorder.sample(sim.time, bodies, forces)
                 next_series += series_dt
+            if side:
+                side.maybe_record(sim.time, bodies, sim)
             if snap_dt > 0 and sim.time >= next_snap * (1 - 1e-12):
                 result_file.snapshot(sim)
                 next_snap += snap_dt
@@ -111,12 +116,18 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
             tau = dem_dt / n_sub
             for _ in range(n_sub - 1):  # spheres move kinematically during the liquid's sub-steps
                 sim.set_time_step(tau)
+                t_new = sim.time + tau
                 sim.begin_step()
+                if side:
+                    side.move_blades(sim, t_new)
                 bodies[:, 0:3] += tau * bodies[:, 3:6]
                 coupling.set_spheres(bodies[:, 0:3], bodies[:, 3:6], bodies[:, 9])
                 sim.end_step()
             sim.set_time_step(tau)
+            t_new = sim.time + tau
             sim.begin_step()
+            if side:
+                side.move_blades(sim, t_new)
             new_bodies = peer.receive_bodies()
             if new_bodies is None:  # YADE ended: finish the begun step with the last sphere states
                 sim.end_step()
@@ -137,13 +148,16 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
             if now - last_progress > scene["output"]["progress_interval"]:
                 d = sim.diagnostics()
                 log(f"t = {sim.time:.4g}/{scene['time']['end']:.4g} s, DEM dt {dem_dt:.3g} s x {n_sub} liquid "
-                    f"sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(bodies)} coupled spheres")
+                    f"sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(bodies)} coupled spheres"
+                    + (f", mixing index {side.last_index:.3f}" if side else ""))
                 last_progress = now
     except _core.InstabilityError as err:
         status, message = "unstable", str(err)
         log(f"STOPPED: {message}")
     wall = wallclock.perf_counter() - start
     result_file.snapshot(sim)
+    if side and status == "completed":
+        side.maybe_record(sim.time, bodies, sim, force=True)
     stats = peer.stats()
     result_file.f.attrs["exchange_stats"] = stats["summary"]
     result_file.f.attrs["mean_exchanged_spheres"] = exchanged_total / max(1, stats["exchanges"] - 1)

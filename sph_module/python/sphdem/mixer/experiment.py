@@ -1,0 +1,153 @@
+"""`python3 -m sphdem mixer SCENE.json`: the whole virtual experiment in one command.
+
+    1. fill    the vessel with the two species and let them settle (YADE alone; skipped when the
+               packing file exists for the same fill parameters)
+    2. scene   write the resolved scene (overrides applied, packing file named) that both sides read
+    3. run     the coupled run: YADE (solids, walls, blades) <-> FoamCoupling <-> SPH liquid, every step
+    4. report  DEM statistics into the HDF5 file, the plots (mixing index, Figs 9-11), a summary line
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from sphdem import scene as scene_mod
+from sphdem.cli import overrides_from
+from sphdem.mixer.scene_section import expand
+
+REPO = Path(__file__).resolve().parents[4]
+FILL_SCRIPT = REPO / "yade_scripts" / "mixer_fill.py"
+# Keys that change the settled bed; anything else (liquid, schedule, time) reuses it.
+FILL_KEYS = ("vessel_diameter", "vessel_height", "axis_center", "floor_z", "vessel_segments", "blade_count",
+             "blade_length", "blade_height", "blade_rake_angle_deg", "blade_thickness", "blade_clearance",
+             "hub_radius", "initial_angle_deg", "solid_diameter", "solid_count", "fill_spacing", "fill_jitter",
+             "fill_damping", "fill_max_time", "fill_rest_speed", "seed")
+
+
+def log(msg: str) -> None:
+    print(f"[sphdem-mixer] {msg}", flush=True)
+
+
+def fill_key(scene: dict) -> str:
+    m, c = scene["mixer"], scene["dem"]["contact"]
+    data = {k: m[k] for k in FILL_KEYS}
+    data |= {"density": scene["solids"]["density"], "gravity": scene["gravity"], "dt": scene["dem"]["dt"],
+             "contact": {k: c[k] for k in ("normal_stiffness", "normal_damping", "tangential_stiffness",
+                                           "tangential_damping", "friction")}}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def packing_is_current(path: Path, key: str) -> bool:
+    if not path.exists():
+        return False
+    with np.load(path) as data:
+        return "fill_key" in data.files and str(data["fill_key"]) == key
+
+
+def run_fill(resolved_scene: Path, packing: Path, key: str, threads: int) -> None:
+    cmd = ["yade", f"-j{threads}", "-n", "-x", str(FILL_SCRIPT), str(resolved_scene), "--out", str(packing)]
+    log("filling: " + " ".join(cmd))
+    result = subprocess.run(cmd, cwd=REPO, stdout=subprocess.DEVNULL)
+    if result.returncode != 0 or not packing.exists():
+        raise RuntimeError(f"the fill failed (exit {result.returncode}); see its [mixer-fill] lines above")
+    with np.load(packing) as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(packing, **arrays, fill_key=key)
+
+
+def record_dem_statistics(out: Path) -> dict:
+    stats_file = Path(str(out) + ".dem.json")
+    if not stats_file.exists():
+        return {}
+    stats = json.loads(stats_file.read_text())
+    with h5py.File(out, "a") as f:
+        f.attrs["dem_statistics"] = json.dumps(stats)
+    stats_file.unlink()
+    return stats
+
+
+def time_split(out: Path, stats: dict) -> str:
+    """Where the wall time went: DEM engines, FoamCoupling (the exchange, as seen by YADE), the fluid."""
+    with h5py.File(out, "r") as f:
+        wall = float(f.attrs.get("wall_time_s", float("nan")))
+        stages = ast.literal_eval(str(f.attrs.get("stage_seconds", "{}")))  # written as a dict's repr
+    eng = stats.get("engine_seconds", {})
+    # FoamCoupling's time on the YADE side is the exchange plus the wait for the fluid's step.
+    exchange_and_fluid = sum(v for k, v in eng.items() if "Foam" in k or k == "fc")
+    dem = sum(eng.values()) - exchange_and_fluid
+    fluid = sum(stages.values())
+    return (f"wall {wall:.0f} s: DEM engines {dem:.0f} s, liquid + coupling physics {fluid:.0f} s, exchange "
+            f"and waits {max(0.0, exchange_and_fluid - fluid):.0f} s")
+
+
+def resolved_scene(scene_path: Path, sets: dict, packing: Path, resolved_path: Path) -> dict:
+    """Writes the scene both sides read (overrides applied, packing file named); returns it validated."""
+    raw = json.loads(Path(scene_path).read_text())
+    for dotted, value in sets.items():
+        scene_mod.set_dotted(raw, dotted, value)
+    if raw.get("mixer") is None:
+        raise scene_mod.SceneError(f"{scene_path} has no 'mixer' section: run it with `sphdem coupled` or `sphdem run`")
+    raw["mixer"]["packing_file"] = str(packing)
+    resolved_path.write_text(json.dumps(raw, indent=1))
+    return scene_mod.validate(expand(raw))  # every check, before anything starts
+
+
+def prepare_packing(scene_path: Path, sets: dict, packing: Path) -> None:
+    """Makes the settled bed at `packing` unless it exists for the same fill parameters."""
+    packing = Path(packing).resolve()
+    packing.parent.mkdir(parents=True, exist_ok=True)
+    resolved_path = packing.with_suffix(".fill.scene.json")
+    scene = resolved_scene(scene_path, sets, packing, resolved_path)
+    key = fill_key(scene)
+    if packing_is_current(packing, key):
+        log(f"reusing the settled bed {packing}")
+    else:
+        run_fill(resolved_path, packing, key, scene["dem"]["threads"])
+    resolved_path.unlink(missing_ok=True)
+
+
+def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
+              plots: bool = True) -> int:
+    from sphdem.coupled_run import run_coupled_scene
+    scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    overrides = overrides_from(sets)
+    packing = Path(overrides.get("mixer.packing_file") or out.with_suffix(".packing.npz")).resolve()
+    resolved_path = out.with_suffix(".scene.json")
+    scene = resolved_scene(scene_path, overrides, packing, resolved_path)
+    for note in scene["dem"]["contact"]["notes"]:
+        log(note)
+    prepare_packing(scene_path, overrides, packing)
+    scene = scene_mod.load(resolved_path)
+    m = scene["mixer"]
+    log(f"{m['solid_count']} solids (d = {m['solid_diameter']} m), {m['liquid_count']} liquid particles "
+        f"(liquid content {m['liquid_content']:.3g}), bed top {m['bed_top']:.3f} m; blades from t = "
+        f"{m['start_time']} s to {m['omega']} rad/s over {m['ramp_time']} s; end {scene['time']['end']} s")
+    start = time.perf_counter()
+    rc = run_coupled_scene(resolved_path, out, [], timeout_s)
+    stats = record_dem_statistics(out)
+    if not out.exists():
+        return rc or 1
+    log(f"coupled run exit {rc} after {time.perf_counter() - start:.0f} s; " + time_split(out, stats))
+    if stats:
+        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d; YADE blade angle vs the "
+            f"liquid's schedule {stats['blade_angle_error_rad']:.1e} rad")
+    with h5py.File(out, "r") as f:
+        if "mixer" in f and f["mixer/time"].shape[0]:
+            xi = f["mixer/mixing_index"][:]
+            log(f"mixing index (eq 25, 1 = segregated): {xi[0]:.3f} at t = 0 -> {xi[-1]:.3f} at "
+                f"t = {f['mixer/time'][-1]:.3g} s")
+    if plots:
+        from sphdem.analysis.mixer_plots import make_all
+        out_dir = out.parent / (out.stem + "_plots")
+        for png in make_all(out, out_dir):
+            log(f"plot {png}")
+    return rc
+

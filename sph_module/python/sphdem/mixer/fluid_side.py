@@ -1,0 +1,102 @@
+"""The mixer on the liquid's side of a coupled run: blade walls that follow the schedule, and the /mixer
+group of the result file (frames of every solid and liquid particle, the blade angle, and the mixing
+indices computed as the run goes, so a long run can be watched).
+
+HDF5 layout, group /mixer:
+  attrs    vessel_radius, vessel_height [m], axis_center [x, y] m, floor_z [m], solid_diameter [m],
+           rve_size [m], liquid_particle_volume [m^3], blade_count
+  time (F,) [s], blade_angle (F,) [rad], solid_position (F, N, 3) float32 [m], solid_species (N,) int8,
+  solid_radius (N,) float32 [m], liquid_position (F, L, 3) float32 [m], mixing_index (F,) (eq 25,
+  1 = segregated), lacey_index (F,) (1 = mixed)
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphdem import _core
+from sphdem.analysis.mixing import local_average_index
+from sphdem.mixer.geometry import MixerGeometry
+from sphdem.mixer.schedule import BladeSchedule
+from sphdem.mixer.scene_section import read_packing
+
+
+def blade_walls(scene: dict) -> list:
+    """The blades as box walls of the liquid at the initial angle (appended after the scene's walls)."""
+    geo = MixerGeometry.from_scene(scene["mixer"])
+    walls = []
+    for k, (centre, axes, half) in enumerate(geo.blade_frames(math.radians(scene["mixer"]["initial_angle_deg"]))):
+        w = _core.WallPrimitive()
+        w.shape = _core.WallPrimitive.Shape.box_outside
+        w.point, w.axes, w.half_size = centre, axes, half
+        w.rotation_centre = geo.axis_point
+        w.name = f"blade{k}"
+        walls.append(w)
+    return walls
+
+
+class MixerFluidSide:
+    def __init__(self, scene: dict, sim, result_file, first_blade_wall: int):
+        self.m = scene["mixer"]
+        self.geo = MixerGeometry.from_scene(self.m)
+        self.schedule = BladeSchedule.from_scene(self.m)
+        self.walls = blade_walls(scene)
+        self.first = first_blade_wall
+        bed = read_packing(scene["solids"]["packing_file"])
+        self.species = bed["species"].astype(np.int8)
+        self.rve = self.m["rve_size"]
+        self.grid_origin = self.geo.axis_point - np.array([self.geo.vessel_radius, self.geo.vessel_radius, 0.0])
+        self.next_frame = 0.0
+        liquid = np.asarray(sim.kind) == 0
+        self.n_liquid = int(liquid.sum())
+        fluid = scene["liquid"]
+        g = result_file.f.create_group("mixer")
+        g.attrs.update({"vessel_radius": self.geo.vessel_radius, "vessel_height": self.geo.vessel_height,
+                        "axis_center": list(self.geo.axis_center), "floor_z": self.geo.floor_z,
+                        "solid_diameter": self.m["solid_diameter"], "rve_size": self.rve,
+                        "liquid_particle_volume": float(np.asarray(sim.mass)[liquid][0]) / fluid["rest_density"],
+                        "blade_count": self.geo.blade_count})
+        n = len(self.species)
+        g.create_dataset("solid_species", data=self.species)
+        g.create_dataset("solid_radius", data=bed["radii"].astype(np.float32))
+        for name in ("time", "blade_angle", "mixing_index", "lacey_index"):
+            g.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8")
+        g.create_dataset("solid_position", shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4",
+                         chunks=(1, n, 3), compression="gzip", compression_opts=1)
+        g.create_dataset("liquid_position", shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
+                         dtype="f4", chunks=(1, max(1, self.n_liquid), 3))
+        self.group = g
+        self.last_index = float("nan")
+
+    def move_blades(self, sim, t: float) -> None:
+        """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis."""
+        omega = self.schedule.angular_velocity(t)
+        for k, (centre, axes, _) in enumerate(self.geo.blade_frames(self.schedule.angle(t))):
+            w = self.walls[k]
+            w.point, w.axes, w.angular_velocity = centre, axes, [0.0, 0.0, omega]
+            sim.set_wall(self.first + k, w)
+
+    def maybe_record(self, t: float, bodies: np.ndarray, sim, force: bool = False) -> None:
+        """A frame when the record interval has passed (or `force`: the final state)."""
+        if not force and t < self.next_frame * (1 - 1e-12) - 1e-15:
+            return
+        self.next_frame += self.m["record_interval"]
+        solids = bodies[:, 0:3]
+        liquid = np.asarray(sim.position)[np.asarray(sim.kind) == 0]
+        try:
+            idx = local_average_index(solids, self.species, self.rve, origin=self.grid_origin)
+            xi, lacey = idx["xi"], idx["lacey"]
+        except ValueError:  # e.g. a bed too small for the RVE: recorded as NaN, the plots say so
+            xi = lacey = float("nan")
+        g = self.group
+        k = g["time"].shape[0]
+        for name, value in (("time", t), ("blade_angle", self.schedule.angle(t)), ("mixing_index", xi),
+                            ("lacey_index", lacey)):
+            g[name].resize((k + 1,))
+            g[name][k] = value
+        g["solid_position"].resize((k + 1, len(self.species), 3))
+        g["solid_position"][k] = solids.astype(np.float32)
+        g["liquid_position"].resize((k + 1, self.n_liquid, 3))
+        g["liquid_position"][k] = liquid.astype(np.float32)
+        self.last_index = xi

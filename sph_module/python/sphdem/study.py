@@ -1,0 +1,174 @@
+"""`python3 -m sphdem study DIR`: a parametric study of the mixer, one case per row of DIR/cases.csv.
+
+DIR/study.json names the base scene ("scene"; "paper_scene" with --size paper), the overrides that make
+the reduced size ("reduced", default size), a title and the paper's conclusion to check. Columns of
+cases.csv other than "case" are dotted scene keys. Every case writes DIR/results/<case>.h5 and a log;
+a case whose file says "completed" is not run again (a batch can be stopped and restarted; an
+interrupted case starts over, reusing the settled bed). Cases that share the bed's parameters share one
+packing file, made once before the cases start. Cases run in parallel when --jobs > 1 (each coupled
+case uses two processes). At the end: DIR/results/summary.json and DIR/results/<study>.png (one mixing
+index curve per case), and the check against the paper's conclusion, printed.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from sphdem import scene as scene_mod
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def log(msg: str) -> None:
+    print(f"[sphdem-study] {msg}", flush=True)
+
+
+def read_cases(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or "case" not in rows[0]:
+        raise scene_mod.SceneError(f"{path}: needs a header row with a 'case' column and one row per case")
+    cases = []
+    for k, row in enumerate(rows):
+        sets = {}
+        for key, text in row.items():
+            if key == "case":
+                continue
+            try:
+                sets[key] = json.loads(text)
+            except json.JSONDecodeError:
+                sets[key] = text
+        if not row["case"]:
+            raise scene_mod.SceneError(f"{path}: row {k + 2} has an empty 'case' name")
+        cases.append({"case": row["case"], "sets": sets})
+    return cases
+
+
+def case_status(h5: Path) -> str:
+    if not h5.exists():
+        return "missing"
+    try:
+        with h5py.File(h5, "r") as f:
+            return str(f.attrs.get("status", "unknown"))
+    except OSError:
+        return "unreadable"
+
+
+def case_metrics(h5: Path, scene: dict) -> dict:
+    """Numbers the conclusions are checked on: the mixing index late in the run (mean over the last
+    third of the blade-running time), and the share of the liquid within 0.2 R of the vessel wall."""
+    with h5py.File(h5, "r") as f:
+        g = f["mixer"]
+        t, xi, lacey = g["time"][:], g["mixing_index"][:], g["lacey_index"][:]
+        r_vessel, centre = g.attrs["vessel_radius"], np.asarray(g.attrs["axis_center"])
+        liquid = g["liquid_position"][-1]
+        wall = float(f.attrs.get("wall_time_s", np.nan))
+    start = scene["mixer"]["start_time"]
+    late = t >= start + 2.0 / 3.0 * (t[-1] - start)
+    r = np.hypot(liquid[:, 0] - centre[0], liquid[:, 1] - centre[1])
+    return {"late_mixing_index": float(np.nanmean(xi[late])), "final_mixing_index": float(xi[-1]),
+            "final_lacey_index": float(lacey[-1]), "liquid_at_rim": float(np.mean(r > 0.8 * r_vessel)),
+            "end_time": float(t[-1]), "wall_time_s": wall}
+
+
+def check_trend(values: list[float], metrics: list[float], expect: str, scatter: float) -> tuple[bool, str]:
+    """Does the metric follow the expected trend with the parameter, beyond the run-to-run scatter?"""
+    order = np.argsort(values)
+    m = np.asarray(metrics)[order]
+    steps = np.diff(m)
+    if expect == "increasing":
+        ok = bool(np.all(steps > -scatter)) and m[-1] - m[0] > scatter
+    elif expect == "decreasing":
+        ok = bool(np.all(steps < scatter)) and m[0] - m[-1] > scatter
+    elif expect == "converged":
+        ok = bool(np.ptp(m) < 3 * scatter)
+    else:
+        raise ValueError(f"unknown trend {expect!r}")
+    return ok, "metric by increasing parameter: " + ", ".join(f"{v:.3g}" for v in m)
+
+
+def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: float | None) -> dict:
+    h5 = out_dir / f"{case['case']}.h5"
+    status = case_status(h5)
+    if status == "completed":
+        log(f"{case['case']}: already completed, kept")
+        return {"case": case["case"], "status": "completed", "reused": True}
+    args = [sys.executable, "-m", "sphdem", "mixer", str(scene_path), "--out", str(h5), "--no-plots"]
+    for key, value in {**sets, **case["sets"]}.items():
+        args += ["--set", f"{key}={json.dumps(value)}"]
+    if timeout:
+        args += ["--timeout", str(timeout)]
+    log(f"{case['case']}: running ({' '.join(f'{k}={v}' for k, v in case['sets'].items())}); log {h5.with_suffix('.log')}")
+    start = time.perf_counter()
+    with open(h5.with_suffix(".log"), "w") as logf:
+        rc = subprocess.run(args, stdout=logf, stderr=subprocess.STDOUT, cwd=REPO).returncode
+    status = case_status(h5)
+    log(f"{case['case']}: {status} (exit {rc}) after {time.perf_counter() - start:.0f} s")
+    return {"case": case["case"], "status": status, "exit": rc}
+
+
+def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, extra_sets: dict | None = None,
+              timeout: float | None = None) -> int:
+    from sphdem.mixer.experiment import fill_key, prepare_packing
+    study_dir = Path(study_dir).resolve()
+    spec = json.loads((study_dir / "study.json").read_text())
+    cases = read_cases(study_dir / "cases.csv")
+    scene_path = (study_dir / spec["paper_scene" if size == "paper" else "scene"]).resolve()
+    base_sets = dict(spec.get("reduced", {})) if size == "reduced" else {}
+    base_sets.update(extra_sets or {})
+    out_dir = study_dir / "results" / size
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or max(1, (os.cpu_count() or 2) // 2)
+    log(f"{spec['title']}: {len(cases)} cases, size {size}, {jobs} at a time -> {out_dir}")
+    # One settled bed per distinct set of fill parameters, made before the cases start (no races).
+    scenes = {}
+    for case in cases:
+        sets = {**base_sets, **case["sets"]}
+        scene = scene_mod.load(scene_path, sets)
+        packing = out_dir / f"packing_{fill_key(scene)}.npz"
+        case["sets"] = {**case["sets"], "mixer.packing_file": str(packing)}
+        prepare_packing(scene_path, sets, packing)
+        scenes[case["case"]] = scene_mod.load(scene_path, {**sets, "mixer.packing_file": str(packing)})
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout), cases))
+    done = [(c, r) for c, r in zip(cases, results) if r["status"] == "completed"]
+    summary = {"title": spec["title"], "size": size, "scene": str(scene_path), "base_overrides": base_sets,
+               "cases": []}
+    for case, result in zip(cases, results):
+        entry = {**result, "overrides": case["sets"]}
+        if result["status"] == "completed":
+            entry["metrics"] = case_metrics(out_dir / f"{case['case']}.h5", scenes[case["case"]])
+        summary["cases"].append(entry)
+    if done:
+        from sphdem.analysis.mixer_plots import plot_study
+        png = out_dir / f"{study_dir.name}.png"
+        plot_study([(out_dir / f"{c['case']}.h5", c["case"]) for c, _ in done], png,
+                   f"{spec['title']} [{size} size]")
+        summary["plot"] = str(png)
+        log(f"comparison plot {png}")
+    checks = []
+    if len(done) == len(cases) and "check" in spec:
+        for chk in [spec["check"], *([spec["check"]["also"]] if "also" in spec["check"] else [])]:
+            key = spec["check"]["key"]
+            values = [float(c["sets"][key]) for c in cases]
+            metrics = [e["metrics"][chk["metric"]] for e in summary["cases"]]
+            scatter = float(spec.get("scatter", {}).get(chk["metric"], 0.02))
+            ok, text = check_trend(values, metrics, chk["expect"], scatter)
+            checks.append({"metric": chk["metric"], "expect": chk["expect"], "paper": chk["paper"],
+                           "agrees": ok, "detail": text, "scatter_band": scatter})
+            log(f"check '{chk['paper']}': {'AGREES' if ok else 'DOES NOT AGREE'} ({chk['metric']} expected "
+                f"{chk['expect']} with {key}; {text}; band {scatter})")
+    summary["checks"] = checks
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    log(f"summary {out_dir / 'summary.json'}")
+    return 0 if len(done) == len(cases) else 3
+

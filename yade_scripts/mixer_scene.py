@@ -1,0 +1,75 @@
+# YADE side of the coupled mixer (sec 4): the settled bed of the scene's packing file, the vessel and the
+# blades (facets turned by a RotationEngine that follows the scene's schedule), coupled to the liquid
+# through FoamCoupling every step. Writes its timing and contact statistics next to the fluid's HDF5.
+#
+#   Started by `python3 -m sphdem mixer SCENE.json` (through `sphdem coupled`; never by hand).
+import json
+import math
+import os
+import sys
+import time
+
+
+from sphdem import scene as scene_mod
+from sphdem.cli import overrides_from
+from sphdem.mixer import yade_build
+from sphdem.mixer.geometry import MixerGeometry
+from sphdem.mixer.schedule import BladeSchedule
+from sphdem.mixer.scene_section import read_packing
+from sphdem.yade import attach
+
+from yade import O
+
+attach.init_mpi()
+args = sys.argv[1:]
+sets = [args[i + 1] for i, a in enumerate(args) if a == "--set"]
+try:
+    scene = scene_mod.load(args[0], overrides_from(sets))
+    m, contact = scene["mixer"], scene["dem"]["contact"]
+    if not scene["solids"]["packing_file"]:
+        raise scene_mod.SceneError("mixer.packing_file is missing: run the scene with `python3 -m sphdem mixer`, "
+                                   "which fills the vessel first")
+    bed = read_packing(scene["solids"]["packing_file"])
+except Exception as err:
+    attach.abort(f"mixer_scene.py: {err}")
+
+geo = MixerGeometry.from_scene(m)
+schedule = BladeSchedule.from_scene(m)
+material = yade_build.contact_material(contact, scene["solids"]["density"])
+_, blades = yade_build.add_walls(geo, m, material)
+ids = yade_build.add_solids(bed["centres"], bed["radii"], material)
+yade_build.set_engines(scene["gravity"], 0.0, blades, geo.axis_point)
+O.dt = scene["dem"]["dt"]
+attach.couple(ids)
+rotation = [e for e in O.engines if e.label == "blades"][0]
+steps = int(math.ceil(scene["time"]["end"] / O.dt - 1e-9))
+for note in contact["notes"]:
+    print(f"[yade] {note}", file=sys.stderr, flush=True)
+print(f"[yade] mixer: {len(ids)} solids, {len(blades) // 2} blades, dt = {O.dt:.4g} s, {steps} steps",
+      file=sys.stderr, flush=True)
+O.timingEnabled = True
+overlap_every = max(1, int(round(0.05 / O.dt)))
+max_overlap, start = 0.0, time.perf_counter()
+for step in range(steps):
+    # The engine turns the blades by omega dt within this step: omega at the step's middle makes the sum
+    # over steps the schedule's integral (exact on the ramp and the plateau).
+    rotation.angularVelocity = schedule.angular_velocity(O.time + 0.5 * O.dt)
+    O.step()
+    if step % overlap_every == 0:
+        max_overlap = max(max_overlap, yade_build.max_overlap(0.5 * m["solid_diameter"]))
+wall = time.perf_counter() - start
+angle_error = math.remainder(yade_build.blade_angle(blades[0], math.radians(m["initial_angle_deg"]))
+                             - schedule.angle(O.time), 2 * math.pi)
+engine_seconds = {}
+for e in O.engines:
+    name = e.label or type(e).__name__
+    engine_seconds[name] = engine_seconds.get(name, 0.0) + e.execTime * 1e-9
+out = os.environ.get("SPHDEM_FLUID_OUT")
+if out:
+    with open(out + ".dem.json", "w") as f:
+        json.dump({"steps": O.iter, "time": O.time, "wall_seconds": wall, "engine_seconds": engine_seconds,
+                   "max_overlap_fraction": max_overlap, "blade_angle_error_rad": angle_error,
+                   "solids": len(ids), "dt": O.dt}, f, indent=1)
+print(f"[yade] done: {O.iter} steps in {wall:.1f} s; largest overlap {100 * max_overlap:.3g} % of d; blade angle "
+      f"vs schedule {angle_error:.2e} rad", file=sys.stderr, flush=True)
+attach.finish()
