@@ -49,12 +49,13 @@ def test_tiny_mixer_runs_and_records_every_solid(tiny_run):
 def test_yade_blades_follow_the_liquids_schedule_and_overlap_rule_holds(tiny_run):
     with h5py.File(tiny_run, "r") as f:
         stats = json.loads(f.attrs["dem_statistics"])
-        expected_angle = f["mixer/blade_angle"][-1]
+        angle, t_end = f["mixer/blade_angle"][-1], f["mixer/time"][-1]
     # The DEM turns the blades by omega(mid-step) dt per step, the liquid places them at the analytic
     # integral: they agree to round-off over thousands of steps (a timing slip of one step would be
     # omega dt = 10 x 4.6e-5 = 5e-4 rad).
     assert abs(stats["blade_angle_error_rad"]) < 1e-6
-    assert expected_angle == pytest.approx(0.5 * 10 * 0.1 + 10 * (0.3 - 0.15), rel=1e-9)
+    # The recorded angle is the schedule's: half the ramp (0.1 s to 10 rad/s) at mean speed, then 10 rad/s.
+    assert angle == pytest.approx(0.5 * 10 * 0.1 + 10 * (t_end - 0.15), rel=1e-12)
     # k_n from the 1 % rule at the tip speed: no contact may go far past it (2 x for multi-body loads).
     assert stats["max_overlap_fraction"] < 0.02
 

@@ -469,6 +469,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   // Liquid side: pair accelerations, and minus m_i times each onto its pair slot for the sphere.
   const std::size_t nt = touched_.size();
   pair_force_.resize(3 * pair_sphere_.size());
+  pair_gamma_.assign(implicit_drag_ ? pair_sphere_.size() : 0, 0.0);
   const double h = params_.smoothing_length, eta2 = 0.01 * h * h;
   const double nu = params_.kinematic_viscosity, C = params_.darcy_constant, kv = params_.viscous_multiplier;
   const double* x = p.position.data();
@@ -493,10 +494,12 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
       const double cv = kv * darcy_lambda(phi, C, radius_[s]) * ms *
                         laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]), 1.0 / (r2 + eta2));
-      beta += std::abs(cv);
       double* fk = &pair_force_[3 * k];
+      const double cv_explicit = implicit_drag_ ? 0.0 : cv;
+      if (implicit_drag_) pair_gamma_[k] = -cv;  // cv < 0: a drag towards the sphere's velocity
+      beta += std::abs(cv_explicit);
       for (int a = 0; a < 3; ++a) {
-        const double ak = cp * d[a] + cv * (ui[a] - velocity_[3 * s + a]);
+        const double ak = cp * d[a] + cv_explicit * (ui[a] - velocity_[3 * s + a]);
         sum_a[a] += ak;
         fk[a] = -mi * ak;
       }
@@ -516,6 +519,38 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   }
   if (max_beta > 0.0) stable_dt_ = 0.5 / max_beta;
   pairs_valid_ = false;  // the next call at other positions must not reuse these pairs
+}
+
+void SphDemCoupling::add_implicit_drag(const ParticleArrays& p, double* rate, double* target) const {
+  if (!implicit_drag_ || pair_gamma_.size() != pair_sphere_.size()) return;
+  const std::size_t nt = touched_.size();
+#pragma omp parallel for schedule(static) if (nt > 512)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    if (!p.is_fluid(i)) continue;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      const double g = pair_gamma_[k];
+      const std::int32_t s = pair_sphere_[k];
+      rate[i] += g;
+      for (int a = 0; a < 3; ++a) target[3 * i + a] += g * velocity_[3 * s + a];
+    }
+  }
+}
+
+void SphDemCoupling::finish_implicit_drag(const ParticleArrays& p, const double* v) {
+  if (!implicit_drag_ || pair_gamma_.size() != pair_sphere_.size()) return;
+  const std::size_t ns = radius_.size();
+  // The liquid lost m_i gamma (v_i' - U_s) dt to each pair (backward Euler): the sphere gains the same,
+  // applied by the DEM as this force over its step.
+#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      const std::size_t i = pair_liquid_[k];
+      const double c = p.mass[i] * pair_gamma_[k];
+      for (int a = 0; a < 3; ++a) force_[3 * s + a] += c * (v[3 * i + a] - velocity_[3 * s + a]);
+    }
+  }
 }
 
 }  // namespace sphdem::coupling

@@ -108,6 +108,12 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_density_ratio", &StabilityLimits::max_density_ratio)
       .def_readwrite("max_mach", &StabilityLimits::max_mach);
 
+  py::class_<ImplicitViscositySettings>(m, "ImplicitViscositySettings")
+      .def(py::init<>())
+      .def_readwrite("enabled", &ImplicitViscositySettings::enabled)
+      .def_readwrite("tolerance", &ImplicitViscositySettings::tolerance, "relative CG residual")
+      .def_readwrite("max_iterations", &ImplicitViscositySettings::max_iterations);
+
   py::class_<SimulationConfig>(m, "SimulationConfig")
       .def(py::init<>())
       .def_readwrite("fluid", &SimulationConfig::fluid)
@@ -118,7 +124,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("wall_contact", &SimulationConfig::wall_contact)
       .def_readwrite("time", &SimulationConfig::time)
       .def_readwrite("limits", &SimulationConfig::limits)
-      .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = h/4");
+      .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = h/4")
+      .def_readwrite("implicit_viscosity", &SimulationConfig::implicit_viscosity);
 
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,
@@ -178,6 +185,8 @@ PYBIND11_MODULE(_core, m) {
         out["neighbours_per_particle"] = d.neighbours_per_particle;
         out["momentum"] = d.momentum;
         out["dt_bound"] = d.dt_bound;
+        out["implicit_iterations"] = d.implicit_iterations;
+        out["explicit_viscous_limit"] = d.explicit_viscous_limit;
         return out;
       })
       .def_property_readonly("position", array_view(&ParticleArrays::position, 3))

@@ -108,6 +108,7 @@ void Simulation::validate() const {
 }
 
 void Simulation::add_external_term(std::shared_ptr<ExternalTerm> term) {
+  term->set_implicit_drag(config_.implicit_viscosity.enabled);
   external_terms_.push_back(std::move(term));
   compute_rates();
   dt_ = choose_dt();
@@ -154,7 +155,10 @@ void Simulation::compute_rates() {
   bounds_ = TimeStepBounds{};
   {
     StageTimer t(stage_seconds_, "pair_forces");
-    bounds_.acoustic = add_fluid_pair_forces(p, neighbours_, c.domain, fluid, pair_gradient_.data(),
+    // With implicit viscosity the pair loop leaves eq 7 out; end_step() integrates it.
+    FluidModel explicit_part = fluid;
+    if (c.implicit_viscosity.enabled) explicit_part.kinematic_viscosity = 0.0;
+    bounds_.acoustic = add_fluid_pair_forces(p, neighbours_, c.domain, explicit_part, pair_gradient_.data(),
                                              viscous_velocity_.data(), p.acceleration.data(),
                                              pair_workspace_);
   }
@@ -190,6 +194,7 @@ void Simulation::compute_rates() {
   const double h = fluid.smoothing_length;
   if (max_acc2 > 0) bounds_.force = std::sqrt(h / std::sqrt(max_acc2));
   bounds_.viscous = c.time.viscous_factor * h * h / fluid.kinematic_viscosity;
+  if (c.implicit_viscosity.enabled) bounds_.viscous = std::numeric_limits<double>::infinity();
   if (c.wall_contact.enabled() && !c.walls.empty())
     bounds_.wall_contact = c.time.wall_contact_fraction * c.wall_contact.contact_time(min_mass);
 }
@@ -244,6 +249,22 @@ void Simulation::end_step() {
     for (std::size_t i = 0; i < n; ++i)
       if (p.is_fluid(i))
         for (int k = 0; k < 3; ++k) p.velocity[3 * i + k] += half * p.acceleration[3 * i + k];
+  }
+  if (config_.implicit_viscosity.enabled) {
+    StageTimer t(stage_seconds_, "implicit_viscosity");
+    drag_rate_.assign(n, 0.0);
+    drag_target_.assign(3 * n, 0.0);
+    for (const auto& term : external_terms_) term->add_implicit_drag(p, drag_rate_.data(), drag_target_.data());
+    try {
+      implicit_stats_ = implicit_solver_.solve(p, neighbours_, config_.domain, config_.fluid, pair_gradient_.data(),
+                                               viscous_velocity_.data(), drag_rate_.data(), drag_target_.data(), dt,
+                                               config_.implicit_viscosity, p.velocity.data());
+    } catch (const InstabilityError& err) {
+      restore_state();
+      throw InstabilityError(std::string(err.what()) + " at t = " + std::to_string(time_) +
+                             " s. Last good state restored.");
+    }
+    for (const auto& term : external_terms_) term->finish_implicit_drag(p, p.velocity.data());
   }
   time_ += dt;
   ++steps_;
@@ -380,6 +401,9 @@ Diagnostics Simulation::diagnostics() const {
     ++fluid;
   }
   Diagnostics d{};
+  d.implicit_iterations = implicit_stats_.iterations;
+  d.explicit_viscous_limit = c.time.viscous_factor * c.fluid.smoothing_length * c.fluid.smoothing_length /
+                             c.fluid.kinematic_viscosity;
   d.time = time_;
   d.dt = dt_;
   d.kinetic_energy = ke;

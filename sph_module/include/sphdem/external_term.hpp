@@ -18,6 +18,14 @@ class ExternalTerm {
   virtual void add_acceleration(const ParticleArrays&, const double* /*viscous_velocity*/,
                                 double* /*acceleration*/) {}
   virtual double stable_time_step() const { return std::numeric_limits<double>::infinity(); }
+
+  // Implicit drag, for a simulation that integrates viscosity implicitly (ImplicitViscositySolver): the
+  // term then leaves its linear drag out of add_acceleration (and out of its stable_time_step) and
+  // instead adds, per liquid particle, the drag rate gamma_i [1/s] and sum_s gamma_is U_s [m/s^2] of the
+  // bodies it drags towards; after the solve it receives the new velocities to book the reaction.
+  virtual void set_implicit_drag(bool /*enabled*/) {}
+  virtual void add_implicit_drag(const ParticleArrays&, double* /*rate*/, double* /*target*/) const {}
+  virtual void finish_implicit_drag(const ParticleArrays&, const double* /*velocity*/) {}
 };
 
 }  // namespace sphdem

@@ -14,6 +14,7 @@
 #include "sphdem/fluid_forces.hpp"
 #include "sphdem/scatter_buffers.hpp"
 #include "sphdem/fluid_model.hpp"
+#include "sphdem/implicit_viscosity.hpp"
 #include "sphdem/neighbour_list.hpp"
 #include "sphdem/particle_arrays.hpp"
 #include "sphdem/stability_check.hpp"
@@ -33,6 +34,8 @@ struct SimulationConfig {
   TimeStepSettings time;
   StabilityLimits limits;
   double neighbour_skin = -1.0;  // [m]; < 0 means h/4
+  // Backward-Euler viscosity and drag (implicit_viscosity.hpp): the viscous and drag step bounds go away.
+  ImplicitViscositySettings implicit_viscosity;
 };
 
 struct Diagnostics {
@@ -40,6 +43,8 @@ struct Diagnostics {
       mean_density_error, neighbours_per_particle;
   std::array<double, 3> momentum;
   std::string dt_bound;  // which bound sets the step
+  int implicit_iterations;  // CG iterations of the last implicit viscosity solve (0 = explicit)
+  double explicit_viscous_limit;  // 0.125 h^2 / nu [s], the step an explicit viscosity would be held to
 };
 
 class Simulation {
@@ -93,6 +98,9 @@ class Simulation {
   NeighbourList neighbours_;
   std::vector<std::shared_ptr<ExternalTerm>> external_terms_;
   ScatterBuffers density_scatter_;
+  ImplicitViscositySolver implicit_solver_;
+  ImplicitSolveStats implicit_stats_;
+  std::vector<double> drag_rate_, drag_target_;
   PairForceWorkspace pair_workspace_;
   std::vector<double> pair_gradient_;    // (dW/dr)/r per neighbour-list entry, this step
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))

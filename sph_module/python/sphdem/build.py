@@ -303,6 +303,11 @@ def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.Simulatio
         law.contact_radius = wm["contact_radius"] or (0.25 if backstop else 0.5) * dx
         cfg.wall_contact = law
 
+    iv = cfg.implicit_viscosity
+    iv.enabled = liq["viscosity_solver"] == "implicit"
+    iv.tolerance = liq["implicit_tolerance"]
+    cfg.implicit_viscosity = iv
+
     t = cfg.time
     t.courant = scene["time"]["courant"]
     t.fixed_dt = 0.0 if scene["time"]["dt"] == "auto" else scene["time"]["dt"]

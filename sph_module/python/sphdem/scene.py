@@ -32,6 +32,9 @@ SCHEMA = {
         "particle_spacing": (REQUIRED, "initial lattice spacing dx [m]"),
         "smoothing_length_factor": (1.3, "h = factor x dx; kernel support is 2h"),
         "artificial_viscosity": (0.0, "Monaghan alpha [-]; 0 = off"),
+        "viscosity_solver": ("explicit", "'explicit' (step held below 0.125 h^2/nu and the drag bound) or 'implicit' "
+                                         "(backward-Euler viscosity and SPH-DEM drag: the step follows the acoustic limit)"),
+        "implicit_tolerance": (1e-8, "relative residual of the implicit viscosity solve"),
         "clamp_negative_pressure": (True, "no tension at free surfaces"),
         "initial_velocity": ([0.0, 0.0, 0.0], "[m/s]"),
         "hydrostatic_start": (False, "pre-compress the liquid along gravity so it starts in hydrostatic "
@@ -207,6 +210,11 @@ def validate(raw: dict) -> dict:
         liq[key] = _number(liq[key], f"liquid.{key}", positive=True, unit=unit)
     if liq["count"] is not None and (not isinstance(liq["count"], int) or liq["count"] < 1):
         raise SceneError(f"scene key 'liquid.count' = {liq['count']!r}: must be an integer >= 1")
+    if liq["viscosity_solver"] not in ("explicit", "implicit"):
+        raise SceneError(f"scene key 'liquid.viscosity_solver' = {liq['viscosity_solver']!r}: must be 'explicit' or 'implicit'")
+    liq["implicit_tolerance"] = _number(liq["implicit_tolerance"], "liquid.implicit_tolerance", positive=True)
+    if liq["implicit_tolerance"] >= 1e-2:
+        raise SceneError(f"scene key 'liquid.implicit_tolerance' = {liq['implicit_tolerance']}: must be < 1e-2")
     liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
     liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
     if not isinstance(liq["hydrostatic_start"], bool):

@@ -2,10 +2,11 @@
 
 DIR/study.json names the base scene ("scene"; "paper_scene" with --size paper), the overrides that make
 the reduced size ("reduced", default size), a title and the paper's conclusion to check. Columns of
-cases.csv other than "case" are dotted scene keys. Every case writes DIR/results/<case>.h5 and a log;
+cases.csv other than "case" and "replicate_of" are dotted scene keys; a row with "replicate_of" repeats
+another case with other overrides (a seed) and measures the run-to-run scatter the check is judged by. Every case writes DIR/results/<case>.h5 and a log;
 a case whose file says "completed" is not run again (a batch can be stopped and restarted; an
 interrupted case starts over, reusing the settled bed). Cases that share the bed's parameters share one
-packing file, made once before the cases start. Cases run in parallel when --jobs > 1 (each coupled
+packing file (studies/results/packings/, shared by all studies), made once before the cases start. Cases run in parallel when --jobs > 1 (each coupled
 case uses two processes). At the end: DIR/results/summary.json and DIR/results/<study>.png (one mixing
 index curve per case), and the check against the paper's conclusion, printed.
 """
@@ -41,7 +42,7 @@ def read_cases(path: Path) -> list[dict]:
     for k, row in enumerate(rows):
         sets = {}
         for key, text in row.items():
-            if key == "case":
+            if key in ("case", "replicate_of"):
                 continue
             try:
                 sets[key] = json.loads(text)
@@ -49,7 +50,7 @@ def read_cases(path: Path) -> list[dict]:
                 sets[key] = text
         if not row["case"]:
             raise scene_mod.SceneError(f"{path}: row {k + 2} has an empty 'case' name")
-        cases.append({"case": row["case"], "sets": sets})
+        cases.append({"case": row["case"], "sets": sets, "replicate_of": row.get("replicate_of") or None})
     return cases
 
 
@@ -134,7 +135,7 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
     for case in cases:
         sets = {**base_sets, **case["sets"]}
         scene = scene_mod.load(scene_path, sets)
-        packing = out_dir / f"packing_{fill_key(scene)}.npz"
+        packing = REPO / "studies" / "results" / "packings" / f"packing_{fill_key(scene)}.npz"
         case["sets"] = {**case["sets"], "mixer.packing_file": str(packing)}
         prepare_packing(scene_path, sets, packing)
         scenes[case["case"]] = scene_mod.load(scene_path, {**sets, "mixer.packing_file": str(packing)})
@@ -157,14 +158,21 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
         log(f"comparison plot {png}")
     checks = []
     if len(done) == len(cases) and "check" in spec:
+        by_name = {e["case"]: e for e in summary["cases"]}
+        trend_cases = [c for c in cases if not c["replicate_of"]]
         for chk in [spec["check"], *([spec["check"]["also"]] if "also" in spec["check"] else [])]:
             key = spec["check"]["key"]
-            values = [float(c["sets"][key]) for c in cases]
-            metrics = [e["metrics"][chk["metric"]] for e in summary["cases"]]
-            scatter = float(spec.get("scatter", {}).get(chk["metric"], 0.02))
+            values = [float(c["sets"][key]) for c in trend_cases]
+            metrics = [by_name[c["case"]]["metrics"][chk["metric"]] for c in trend_cases]
+            # Run-to-run scatter: a replicate row (same parameters, another seed for the fill and the
+            # liquid's placement) against its original; without one, the study's stated band.
+            diffs = [abs(by_name[c["case"]]["metrics"][chk["metric"]] - by_name[c["replicate_of"]]["metrics"][chk["metric"]])
+                     for c in cases if c["replicate_of"]]
+            scatter = max(diffs) if diffs else float(spec.get("scatter", {}).get(chk["metric"], 0.02))
             ok, text = check_trend(values, metrics, chk["expect"], scatter)
             checks.append({"metric": chk["metric"], "expect": chk["expect"], "paper": chk["paper"],
-                           "agrees": ok, "detail": text, "scatter_band": scatter})
+                           "agrees": ok, "detail": text, "scatter_band": scatter,
+                           "scatter_from": "replicate" if diffs else "stated"})
             log(f"check '{chk['paper']}': {'AGREES' if ok else 'DOES NOT AGREE'} ({chk['metric']} expected "
                 f"{chk['expect']} with {key}; {text}; band {scatter})")
     summary["checks"] = checks

@@ -17,6 +17,8 @@
 //                              (u_i - U_s)
 //                   and the sphere receives exactly -m_i times that contribution, so liquid + solids
 //                   conserve linear momentum to round-off. Torque is ignored, as in the paper.
+//  (implicit)       with the core's implicit viscosity the drag leaves add_acceleration: its rates go to
+//                   the backward-Euler solve and its reaction is booked from the solved velocities.
 //  stable_time_step dt <= 0.5 / max_i beta_i, beta_i = sum_s |viscous coefficient of (u_i - U_s)|: the
 //                   explicit bound of the drag on the liquid side (the sphere side is the DEM's business).
 //
@@ -68,6 +70,12 @@ class SphDemCoupling : public ExternalTerm {
   void add_acceleration(const ParticleArrays& particles, const double* viscous_velocity,
                         double* acceleration) override;
   double stable_time_step() const override { return stable_dt_; }
+  // Implicit drag (the core integrates it with its implicit viscosity): add_acceleration then applies
+  // the pressure part only, the drag rates go to the solve, and the spheres' drag reaction is booked
+  // with the solved velocities, so momentum is still exchanged exactly.
+  void set_implicit_drag(bool enabled) override { implicit_drag_ = enabled; }
+  void add_implicit_drag(const ParticleArrays& particles, double* rate, double* target) const override;
+  void finish_implicit_drag(const ParticleArrays& particles, const double* velocity) override;
 
   // The solids of this step: position and velocity 3 per sphere (xyz interleaved), radius 1 per sphere;
   // SI. Copied; the grid is rebuilt here. Throws ParameterError for a non-finite value or radius <= 0.
@@ -130,6 +138,8 @@ class SphDemCoupling : public ExternalTerm {
   std::vector<std::int32_t> pair_sphere_;
   std::vector<double> pair_w_, pair_f_;      // W and (dW/dr)/r
   std::vector<double> pair_force_;           // force on the sphere [N], 3 per pair
+  std::vector<double> pair_gamma_;           // implicit drag: gamma of the pair [1/s]
+  bool implicit_drag_ = false;
   std::vector<std::int64_t> sphere_start_;
   std::vector<std::int64_t> sphere_pair_;
   std::vector<ThreadPairs> thread_;

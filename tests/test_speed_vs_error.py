@@ -1,0 +1,66 @@
+"""The Pareto-front bookkeeping of benchmarks/speed_vs_error.py on hand-made points (no simulation)."""
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "speed_vs_error.py"
+_spec = importlib.util.spec_from_file_location("speed_vs_error", _PATH)
+sve = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(sve)
+
+
+def test_dominated_points_are_excluded_and_the_front_is_sorted_by_cost():
+    #            0     1     2     3     4
+    costs = [10.0, 1.0, 5.0, 6.0, 20.0]
+    errors = [0.01, 0.10, 0.05, 0.08, 0.02]
+    # 3 is dearer and less accurate than 2; 4 is dearer and less accurate than 0.
+    assert sve.pareto_front(costs, errors) == [1, 2, 0]
+
+
+def test_a_point_better_in_one_and_equal_in_the_other_dominates():
+    # Same cost, lower error: 0 dominates 1. Same error, lower cost: 2 dominates 3.
+    assert sve.pareto_front([1.0, 1.0], [0.1, 0.2]) == [0]
+    assert sve.pareto_front([1.0, 2.0], [0.1, 0.1]) == [0]
+    assert sve.dominates(1.0, 0.1, 1.0, 0.2) and not sve.dominates(1.0, 0.2, 1.0, 0.1)
+
+
+def test_exact_ties_both_stay_on_the_front():
+    costs, errors = [2.0, 2.0, 3.0], [0.1, 0.1, 0.1]
+    assert sve.pareto_front(costs, errors) == [0, 1]  # 2 is dearer at the same error
+    assert not sve.dominates(2.0, 0.1, 2.0, 0.1)
+    assert sve.front_slack(costs, errors, 0) == 1.0
+    assert sve.front_slack(costs, errors, 2) == pytest.approx(1.5)
+
+
+def test_failed_points_are_never_on_the_front_and_dominate_nothing():
+    costs = [1.0, 0.5, None, 3.0, 0.1]
+    errors = [0.1, None, 0.01, math.nan, 0.2]
+    assert sve.pareto_front(costs, errors) == [4, 0]
+    assert sve.front_slack(costs, errors, 1) is None
+    assert sve.pareto_front([None, math.inf], [0.1, 0.1]) == []
+
+
+def test_error_tolerance_lets_the_cheaper_of_two_nearly_equal_errors_win():
+    costs, errors = [8.0, 9.6], [0.0049830, 0.0049829]  # C 0.3 vs C 0.25 of a steady case
+    assert sve.pareto_front(costs, errors) == [0, 1]  # strictly, the dearer one is 2e-5 better
+    assert sve.pareto_front(costs, errors, rtol=0.01) == [0]
+    assert sve.front_slack(costs, errors, 1, rtol=0.01) == pytest.approx(1.2)
+    # Beyond the tolerance the more accurate point stays.
+    assert sve.pareto_front([8.0, 9.6], [0.0050, 0.0040], rtol=0.01) == [0, 1]
+
+
+def test_analyse_says_where_the_default_sits():
+    def pt(label, wall, err, default=False):
+        return {"label": label, "wall_time_s": wall, "cpu_time_s": wall, "error": err, "status": "completed",
+                "is_default": default}
+    points = [pt("cheap", 1.0, 0.3), pt("default", 4.0, 0.1, True), pt("fine", 10.0, 0.05), pt("waste", 12.0, 0.2)]
+    a = sve.analyse(points)
+    assert a["front"] == ["cheap", "default", "fine"] and a["default_on_front"] is True
+    assert "front point 2 of 3" in a["default_note"]
+    assert points[3]["dominated_by"] == ["default", "fine"] and points[3]["front_slack"] == pytest.approx(3.0)
+    points[1]["wall_time_s"] = 11.0  # now "fine" beats the default on both counts
+    a = sve.analyse(points)
+    assert a["default_on_front"] is False and points[1]["dominated_by"] == ["fine"]
+    assert a["default_within_timing_noise"] is True  # 1.1x: within the 1.3x timing noise
