@@ -411,10 +411,12 @@ def plot(case: str, res: dict, png: Path) -> None:
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel(CASES[case]["metric"][0])
     title = f"{case}: error vs wall time" + (" (quick grid)" if res["quick"] else "")
-    if failed:
-        title += "\nno error: " + "; ".join(f"{p['label']} ({p['status'][:50]})" for p in failed[:3])
-        title += f" and {len(failed) - 3} more" if len(failed) > 3 else ""
     ax.set_title(title, fontsize=9)
+    if failed:  # points without an error: listed in the corner, one line each
+        lines = ["no error:"] + [f"{p['label']}: {p['status'].split(' (')[0][:45]}" for p in failed[:6]]
+        lines += [f"and {len(failed) - 6} more"] if len(failed) > 6 else []
+        ax.text(0.02, 0.03, "\n".join(lines), transform=ax.transAxes, fontsize=7, va="bottom", ha="left",
+                color="0.3", bbox=dict(boxstyle="round", fc="white", ec="0.8"))
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="best")
     m = res["machine"]
@@ -444,7 +446,8 @@ def markdown(res: dict) -> str:
             front = "–"
         cpu = ("**yes**" if p.get("on_cpu_time_front") else "–" if p.get("cpu_time_front_slack") is None
                else f"no ({p['cpu_time_front_slack']:.2f}×)")
-        rows.append(f"| {name} | {_fmt(err * 100 if err is not None else None, '.3g')} % | {_fmt(p.get('wall_time_s'), '.1f')} | "
+        err_text = "–" if err is None else f"{err * 100:.3g} %"
+        rows.append(f"| {name} | {err_text} | {_fmt(p.get('wall_time_s'), '.1f')} | "
                     f"{_fmt(p.get('cpu_time_s'), '.1f')} | {p.get('steps', '–')} | {_fmt(p.get('us_per_liquid_particle_step'), '.2f')} | "
                     f"{p['status']} | {front} | {cpu} |")
     rows += ["", f"Default (wall time): {res['analysis']['default_note']}.",

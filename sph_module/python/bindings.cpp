@@ -157,6 +157,14 @@ PYBIND11_MODULE(_core, m) {
       .def("refresh_rates", &Simulation::refresh_rates, py::call_guard<py::gil_scoped_release>())
       .def("set_wall", &Simulation::set_wall, py::arg("index"), py::arg("wall"),
            "move wall `index` (same shape): pose and rigid velocity for the next force evaluation")
+      .def("rebuild_neighbours", &Simulation::rebuild_neighbours,
+           "sort the particles and rebuild the neighbour list now (before writing a checkpoint)")
+      .def("restore_clock", &Simulation::restore_clock, py::arg("time"), py::arg("dt"), py::arg("steps"),
+           "time [s], next dt [s] and step count of a run restarted from a checkpoint")
+      .def_property_readonly("viscous_velocity", [](py::object self) {
+        auto& v = self.cast<Simulation&>().viscous_velocity();
+        return py::array_t<double>({py::ssize_t(v.size() / 3), py::ssize_t(3)}, v.data(), self);
+      }, "velocity shown to the viscous terms (estimate of v(n+1)) [m/s], 3 per particle")
       .def("set_time_step", &Simulation::set_time_step, py::arg("dt"),
            "impose the next step [s]; refused above the stable limit")
       .def_property_readonly("config", &Simulation::config, py::return_value_policy::reference_internal)

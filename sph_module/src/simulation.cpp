@@ -320,6 +320,20 @@ void Simulation::set_wall(std::size_t index, const WallPrimitive& wall) {
   config_.walls[index] = wall;
 }
 
+void Simulation::rebuild_neighbours() {
+  sort_particles(neighbours_.spatial_order(particles_, config_.domain));
+  neighbours_.rebuild(particles_, config_.domain);
+}
+
+void Simulation::restore_clock(double time, double dt, long steps) {
+  if (!(dt > 0.0)) throw_parameter("restored dt", dt, "must be > 0 s");
+  if (steps < 0) throw_parameter("restored step count", double(steps), "must be >= 0");
+  time_ = time;
+  dt_ = dt;
+  steps_ = steps;
+  save_state();
+}
+
 long Simulation::advance(double end_time, long max_steps) {
   long taken = 0;
   while (time_ < end_time * (1.0 - 1e-12) && taken < max_steps) {

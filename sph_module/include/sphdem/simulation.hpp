@@ -68,6 +68,13 @@ class Simulation {
   // Moves wall `index` (a moving blade): its pose and rigid velocity take effect from the next force
   // evaluation. The shape must stay the same; axes must be orthonormal.
   void set_wall(std::size_t index, const WallPrimitive& wall);
+  // Checkpoint support. rebuild_neighbours() sorts and rebuilds now, as a new Simulation built from the
+  // saved arrays will: a run that checkpoints and one restarted from the checkpoint then share their
+  // neighbour lists and particle order, and stay bitwise identical (same thread count).
+  // restore_clock() sets time [s], next dt [s] and step count of a restarted run.
+  void rebuild_neighbours();
+  void restore_clock(double time, double dt, long steps);
+  std::vector<double>& viscous_velocity() { return viscous_velocity_; }
 
   void add_external_term(std::shared_ptr<ExternalTerm> term);
   Diagnostics diagnostics() const;

@@ -47,6 +47,8 @@ def main(argv=None) -> int:
                    help="override a scene key, e.g. --set liquid.particle_spacing=0.005")
     r.add_argument("--out", type=Path, help="HDF5 output path")
     r.add_argument("--quiet", action="store_true")
+    r.add_argument("--restart", action="store_true",
+                   help="continue from the checkpoint (output.checkpoint_interval) of an interrupted run")
     d = sub.add_parser("demo", help="the liquid-only dam break against Martin & Moyce (30 s)")
     d.add_argument("--out", type=Path, default=Path("out/demo.h5"))
     cp = sub.add_parser("coupled", help="run a scene with solids: YADE (DEM) + the SPH fluid program over MPI")
@@ -106,7 +108,7 @@ def main(argv=None) -> int:
             from sphdem.analysis.dam_break import run_and_report
             return run_and_report(DEMO_SCENE, args.out)
         scene = scene_mod.load(args.scene, overrides_from(args.set))
-        result = run_scene(scene, args.out, quiet=args.quiet)
+        result = run_scene(scene, args.out, quiet=args.quiet, restart=args.restart)
     except _core.ParameterError as err:
         print(f"sphdem: error: {err}", file=sys.stderr)
         return 2

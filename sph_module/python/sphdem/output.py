@@ -25,8 +25,22 @@ SERIES = ("time", "dt", "kinetic_energy", "potential_energy", "max_speed", "max_
 
 
 class ResultFile:
-    def __init__(self, path, scene: dict, particles: dict, sim):
+    def __init__(self, path, scene: dict, particles: dict, sim, resume: dict | None = None):
+        """A new result file; with `resume` ({'series': n, 'snapshots': n} of a checkpoint), the existing
+        file cut back to those counts (a restarted run rewrites what came after its checkpoint)."""
         self.path = str(path)
+        if resume is not None:
+            self.f = h5py.File(self.path, "a")
+            self.f.attrs["status"] = "running"
+            for ds in self.f["series"].values():
+                ds.resize((resume["series"],) + ds.shape[1:])
+            for name in list(self.f["snapshots"]):
+                if int(name) >= resume["snapshots"]:
+                    del self.f["snapshots"][name]
+            if "last_good" in self.f:
+                del self.f["last_good"]
+            self.n_snapshots = resume["snapshots"]
+            return
         self.f = h5py.File(self.path, "w")
         self.f.attrs["sphdem_version"] = sphdem.__version__
         self.f.attrs["scene"] = json.dumps(scene, indent=1)
@@ -48,6 +62,10 @@ class ResultFile:
         g.create_dataset("momentum", shape=(0, 3), maxshape=(None, 3), dtype="f8", chunks=(1024, 3))
         self.f.create_group("snapshots")
         self.n_snapshots = 0
+
+    @property
+    def n_series(self) -> int:
+        return self.f["series"]["time"].shape[0]
 
     def sample(self, diag: dict) -> None:
         g = self.f["series"]

@@ -5,7 +5,7 @@ import sys
 import time as wallclock
 from pathlib import Path
 
-from sphdem import _core
+from sphdem import _core, checkpoint
 from sphdem.build import make_simulation
 from sphdem.output import ResultFile
 
@@ -24,18 +24,32 @@ def _progress(sim, end, n_liquid, start, stream):
           f"max|rho/rho0-1| {100 * d['max_density_error']:.2f} %  ETA {eta:.0f} s", file=stream, flush=True)
 
 
-def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False, stream=sys.stdout) -> RunResult:
+def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False, stream=sys.stdout,
+              restart: bool = False, stop_at: float | None = None) -> RunResult:
     """Runs a validated scene to its end time. Returns a RunResult; on an instability the HDF5 file keeps
-    everything written so far plus /last_good, and the result's status is 'unstable'."""
+    everything written so far plus /last_good, and the result's status is 'unstable'.
+
+    With output.checkpoint_interval > 0 a checkpoint is written at that interval (sphdem/checkpoint.py);
+    restart=True continues from it. stop_at [s] ends the run early, as an interruption would (tests)."""
     out_cfg = scene["output"]
     path = Path(output or out_cfg["file"] or f"{scene['name']}.h5")
     path.parent.mkdir(parents=True, exist_ok=True)
-    sim, particles = make_simulation(scene)
-    n_liquid = int((particles["kind"] == 0).sum())
-    result_file = ResultFile(path, scene, particles, sim)
-    end = scene["time"]["end"]
+    ckpt_dt = out_cfg["checkpoint_interval"]
+    ckpt_path = Path(out_cfg["checkpoint_file"]) if out_cfg["checkpoint_file"] else checkpoint.default_path(path)
     series_dt, snap_dt = out_cfg["series_interval"], out_cfg["snapshot_interval"]
-    next_series, next_snap = 0.0, 0.0
+    if restart:
+        sim, particles, counters = checkpoint.read(ckpt_path, scene)
+        result_file = ResultFile(path, scene, particles, sim, resume=counters)
+        next_series, next_snap, next_ckpt = counters["next_series"], counters["next_snap"], counters["next_ckpt"]
+        if not quiet:
+            print(f"[sphdem] restarting from {ckpt_path} at t = {sim.time:.6g} s, step {sim.step_count}",
+                  file=stream, flush=True)
+    else:
+        sim, particles = make_simulation(scene)
+        result_file = ResultFile(path, scene, particles, sim)
+        next_series, next_snap, next_ckpt = 0.0, 0.0, ckpt_dt
+    n_liquid = int((particles["kind"] == 0).sum())
+    end = scene["time"]["end"]
     max_steps = scene["time"]["max_steps"]
     start = wallclock.perf_counter()
     last_progress = start
@@ -52,12 +66,21 @@ def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False
             if snap_dt > 0 and sim.time >= next_snap * (1 - 1e-12):
                 result_file.snapshot(sim)
                 next_snap += snap_dt
+            if ckpt_dt > 0 and sim.time >= next_ckpt * (1 - 1e-12) and sim.time < end * (1 - 1e-12):
+                next_ckpt += ckpt_dt
+                result_file.f.flush()
+                checkpoint.write(ckpt_path, sim, scene, particles["smoothing_length"],
+                                 {"series": result_file.n_series, "snapshots": result_file.n_snapshots,
+                                  "next_series": next_series, "next_snap": next_snap, "next_ckpt": next_ckpt})
             if sim.time >= end * (1 - 1e-12):
+                break
+            if stop_at is not None and sim.time >= stop_at:
+                status, message = "stopped", f"stopped at t = {sim.time} s (stop_at)"
                 break
             if sim.step_count >= max_steps:
                 status, message = "stopped", f"time.max_steps = {max_steps} reached at t = {sim.time} s"
                 break
-            target = min(next_series, next_snap if snap_dt > 0 else end, end)
+            target = min(next_series, next_snap if snap_dt > 0 else end, next_ckpt if ckpt_dt > 0 else end, end)
             sim.advance(target, max_steps - sim.step_count)
             now = wallclock.perf_counter()
             if not quiet and now - last_progress >= out_cfg["progress_interval"]:

@@ -74,6 +74,9 @@ SCHEMA = {
         "series_interval": (None, "time-series sampling [s]; default end/200"),
         "snapshot_interval": (None, "particle snapshots [s]; default end/10; 0 = first and last only"),
         "progress_interval": (2.0, "wall-clock seconds between progress lines"),
+        "checkpoint_interval": (0.0, "simulated time between checkpoints [s]; 0 = none (`sphdem run --restart` "
+                                     "continues from the last)"),
+        "checkpoint_file": (None, "checkpoint path; default <output>.checkpoint.h5"),
     },
     "solids": {
         "density": (2500.0, "solid density [kg/m^3] (DEM mass = density x sphere volume)"),
@@ -295,6 +298,7 @@ def validate(raw: dict) -> dict:
         out["snapshot_interval"] = t["end"] / 10
     out["series_interval"] = _number(out["series_interval"], "output.series_interval", positive=True, unit="s")
     out["snapshot_interval"] = _number(out["snapshot_interval"], "output.snapshot_interval", nonnegative=True, unit="s")
+    out["checkpoint_interval"] = _number(out["checkpoint_interval"], "output.checkpoint_interval", nonnegative=True, unit="s")
     sol = s["solids"]
     sol["density"] = _number(sol["density"], "solids.density", positive=True, unit="kg/m^3")
     sol["release_time"] = _number(sol["release_time"], "solids.release_time", nonnegative=True, unit="s")

@@ -94,7 +94,7 @@ def check_trend(values: list[float], metrics: list[float], expect: str, scatter:
         ok = bool(np.ptp(m) < 3 * scatter)
     else:
         raise ValueError(f"unknown trend {expect!r}")
-    return ok, "metric by increasing parameter: " + ", ".join(f"{v:.3g}" for v in m)
+    return bool(ok), "metric by increasing parameter: " + ", ".join(f"{v:.3g}" for v in m)
 
 
 def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: float | None) -> dict:
@@ -153,7 +153,7 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
         from sphdem.analysis.mixer_plots import plot_study
         png = out_dir / f"{study_dir.name}.png"
         plot_study([(out_dir / f"{c['case']}.h5", c["case"]) for c, _ in done], png,
-                   f"{spec['title']} [{size} size]")
+                   f"{spec['title']}\n[{size} size]")
         summary["plot"] = str(png)
         log(f"comparison plot {png}")
     checks = []

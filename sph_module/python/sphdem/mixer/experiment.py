@@ -108,6 +108,9 @@ def prepare_packing(scene_path: Path, sets: dict, packing: Path) -> None:
     key = fill_key(scene)
     if packing_is_current(packing, key):
         log(f"reusing the settled bed {packing}")
+    elif packing.exists() and scene["mixer"]["refill"] == "never":
+        log(f"using the settled bed {packing} as it is (mixer.refill = 'never'; it was filled with other "
+            "parameters)")
     else:
         run_fill(resolved_path, packing, key, scene["dem"]["threads"])
     resolved_path.unlink(missing_ok=True)

@@ -46,6 +46,8 @@ MIXER_SCHEMA = {
     "fill_max_time": (3.0, "longest settling time before the fill stops with an error [s]"),
     "fill_rest_speed": (0.02, "the bed is at rest when 99 % of its solids are slower than this [m/s]"),
     "packing_file": (None, "settled bed (npz: centres, radii, species); made by the fill when missing"),
+    "refill": ("auto", "'auto': refill when the bed's fill parameters (geometry, solids, contact) changed; "
+                       "'never': use packing_file as it is (e.g. one bed for a contact-law study)"),
     "record_interval": (0.05, "time between frames of the /mixer HDF5 group [s]"),
     "rve_size": ([0.03, 0.03, 0.04], "RVE of the local-average mixing index [m] (sec 4.3)"),
     "seed": (1, "random seed of the fill jitter and of the liquid's initial thinning"),
@@ -86,6 +88,8 @@ def mixer_defaults(section: dict) -> dict:
     if m["hub_radius"] + m["blade_length"] + 0.5 * m["blade_thickness"] >= r_vessel:
         raise SceneError(f"mixer.blade_length = {m['blade_length']} m: the blade tip (hub + length) must stay inside "
                          f"the vessel radius {r_vessel} m")
+    if m["refill"] not in ("auto", "never"):
+        raise SceneError(f"mixer.refill = {m['refill']!r}: must be 'auto' or 'never'")
     if m["fill_spacing"] < 1.0:
         raise SceneError("mixer.fill_spacing must be >= 1 (generated solids must not overlap)")
     return m

@@ -87,7 +87,9 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
     reach_file.unlink(missing_ok=True)  # a previous run's reach must not steer this one
     max_radius = float(np.max(sphere_list(scene)[1]))
     exchanged_total = 0
-    courant_ratio = scene["time"]["courant"] / 0.3  # keep the automatic safety margin when sub-cycling
+    # Sub-steps keep the automatic safety margin C / 0.3, and at least 10 % below the limit: the limit is
+    # taken once per DEM step and may fall during its sub-steps (at C = 0.3 they would sit on it).
+    courant_ratio = min(scene["time"]["courant"] / 0.3, 0.9)
 
     def send(bodies):
         forces = np.asarray(coupling.sphere_forces)

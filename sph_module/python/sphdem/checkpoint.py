@@ -1,0 +1,62 @@
+"""Checkpoints of a liquid run: the whole particle state, the clock and the output bookkeeping in one HDF5
+file, written atomically (write + rename), so a run stopped at any moment restarts from its last one.
+
+A restarted run continues to the same result as an uninterrupted one, bit for bit at the same thread
+count: before writing, the run sorts its particles and rebuilds its neighbour list (as a Simulation
+built from the saved arrays does), and the accelerations, densities, pressures and the viscous velocity
+estimate are restored, not recomputed. The result file is cut back to what it held at the checkpoint.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from sphdem import _core
+from sphdem.build import make_config
+
+STATE = ("position", "velocity", "acceleration", "density", "pressure", "mass", "kind", "id", "viscous_velocity")
+
+
+def default_path(result_path: Path) -> Path:
+    return Path(str(result_path) + ".checkpoint.h5")
+
+
+def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict) -> None:
+    sim.rebuild_neighbours()
+    tmp = Path(str(path) + ".tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["scene"] = json.dumps(scene)
+        f.attrs["time"], f.attrs["dt"], f.attrs["steps"] = sim.time, sim.dt, sim.step_count
+        f.attrs["smoothing_length"] = smoothing_length
+        f.attrs["counters"] = json.dumps(counters)
+        for name in STATE:
+            f.create_dataset(name, data=np.asarray(getattr(sim, name)))
+    os.replace(tmp, path)
+
+
+def read(path: Path, scene: dict):
+    """(Simulation at the checkpoint, particles dict, counters). Refuses a checkpoint of another scene."""
+    path = Path(path)
+    if not path.exists():
+        raise _core.ParameterError(f"no checkpoint to restart from: {path} does not exist")
+    with h5py.File(path, "r") as f:
+        saved = json.loads(f.attrs["scene"])
+        if saved != json.loads(json.dumps(scene)):
+            changed = sorted(k for k in set(saved) | set(scene) if saved.get(k) != json.loads(json.dumps(scene.get(k))))
+            raise _core.ParameterError(f"checkpoint {path} belongs to another scene (sections differing: {changed}); "
+                                       "restart with the scene and overrides of the interrupted run")
+        data = {name: f[name][()] for name in STATE}
+        clock = (float(f.attrs["time"]), float(f.attrs["dt"]), int(f.attrs["steps"]))
+        h = float(f.attrs["smoothing_length"])
+        counters = json.loads(f.attrs["counters"])
+    particles = {k: data[k] for k in ("position", "velocity", "mass", "kind", "id")} | {"smoothing_length": h}
+    sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"], particles["kind"],
+                           particles["id"], make_config(scene, particles))
+    for name in ("acceleration", "density", "pressure", "viscous_velocity"):
+        np.asarray(getattr(sim, name))[...] = data[name]
+    sim.restore_clock(*clock)
+    return sim, particles, counters
