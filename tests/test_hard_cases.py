@@ -30,9 +30,10 @@ def test_drop_hits_the_floor_at_five_metres_per_second(tmp_path):
     result = run_scene(scene, out, quiet=True)
     assert result["status"] == "completed", result["message"]
     s = read_series(out)
-    # Mach 0.17: the impact compresses the contact zone by ~ v / c0; 35 % bounds it with margin for the
-    # splash's own stagnation points (measured max 6 %).
-    assert s["max_density_error"].max() < 0.35
+    # Water hammer: the impact compresses the contact zone by rho c0 v / (rho c0^2) = v / c0 = 0.167 (linear
+    # acoustics). SPH smears the front over 2h, so the peak may fall short; measured 0.164.
+    v_over_c = 5.0 / scene["liquid"]["sound_speed"]
+    assert 0.6 * v_over_c < s["max_density_error"].max() < 1.3 * v_over_c
     e = energy(s)
     assert e.max() <= e[0] * (1 + 1e-3)  # artificial viscosity and the wall only take energy out
     for snap in read_snapshots(out):
@@ -96,14 +97,16 @@ def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit):
     # Stiff: Table 4's k_n = 7e7 N/m with its damping replaced by the restitution 0.8 (Table 4's own c_n is
     # over-damped and refused); the step follows, t_c / 10 = 1.7e-6 s for 20 mm solids. Soft: k_n for
     # 10 % overlap at the tip speed (dt 10x larger than the default's). Both run on the same settled bed
-    # (the stiff one for 0.06 s: the blades start at 0.05 s); the overlap is measured.
+    # with the blades at full speed after 0.01 s (the stiff one for 0.02 s, 11,600 steps); the overlap is
+    # measured.
     # The bed is the default contact's (mixer.refill = never): settling it with k_n = 7e7 would take 3e5 steps.
     bed = tmp_path / "bed.packing.npz"
     from sphdem.cli import overrides_from
     from sphdem.mixer.experiment import prepare_packing
     prepare_packing(MIXER_SCENE, overrides_from(TINY), bed)
     sets = [f"mixer.packing_file=\"{bed}\"", "mixer.refill=\"never\""]
-    sets += ["time.end=0.06", f"dem.contact.normal_stiffness={rule}"] if rule != "soft" else ["dem.contact.max_overlap=0.1"]
+    sets += ["mixer.start_time=0.0", "mixer.ramp_time=0.01"]  # blades at full speed from 0.01 s
+    sets += ["time.end=0.02", f"dem.contact.normal_stiffness={rule}"] if rule != "soft" else ["dem.contact.max_overlap=0.1"]
     rc, out = mixer_run(tmp_path, f"contact_{rule}", *sets)
     assert rc == 0
     with h5py.File(out, "r") as f:
