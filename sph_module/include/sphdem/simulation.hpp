@@ -70,7 +70,8 @@ class Simulation {
   void set_wall(std::size_t index, const WallPrimitive& wall);
   // Checkpoint support. rebuild_neighbours() sorts and rebuilds now, as a new Simulation built from the
   // saved arrays will: a run that checkpoints and one restarted from the checkpoint then share their
-  // neighbour lists and particle order, and stay bitwise identical (same thread count).
+  // neighbour lists and particle order, and stay bitwise identical (one thread; with more, the runs
+  // differ at round-off as any two multi-threaded runs do).
   // restore_clock() sets time [s], next dt [s] and step count of a restarted run.
   void rebuild_neighbours();
   void restore_clock(double time, double dt, long steps);

@@ -1,8 +1,9 @@
 """Checkpoints of a liquid run: the whole particle state, the clock and the output bookkeeping in one HDF5
 file, written atomically (write + rename), so a run stopped at any moment restarts from its last one.
 
-A restarted run continues to the same result as an uninterrupted one, bit for bit at the same thread
-count: before writing, the run sorts its particles and rebuilds its neighbour list (as a Simulation
+A restarted run continues to the same result as an uninterrupted one: bit for bit with one thread, and
+with more within the round-off by which two multi-threaded runs differ anyway (the pair loops are
+scheduled dynamically; ~1e-15 m after 0.12 s of dam break). Before writing, the run sorts its particles and rebuilds its neighbour list (as a Simulation
 built from the saved arrays does), and the accelerations, densities, pressures and the viscous velocity
 estimate are restored, not recomputed. The result file is cut back to what it held at the checkpoint.
 """
