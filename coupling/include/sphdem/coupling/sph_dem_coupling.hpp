@@ -19,6 +19,10 @@
 //                   conserve linear momentum to round-off. Torque is ignored, as in the paper.
 //  (implicit)       with the core's implicit viscosity the drag leaves add_acceleration: its rates go to
 //                   the backward-Euler solve and its reaction is booked from the solved velocities.
+//                   The sphere velocities are held over the step, so this is unconditionally stable on
+//                   the liquid side only: the DEM integrates the reaction explicitly, and where the drag
+//                   dominates and a liquid particle outweighs its spheres (m_i > M_s) the relative
+//                   velocity can flip sign each step. No DEM-side guard exists yet.
 //  stable_time_step dt <= 0.5 / max_i beta_i, beta_i = sum_s |viscous coefficient of (u_i - U_s)|: the
 //                   explicit bound of the drag on the liquid side (the sphere side is the DEM's business).
 //
