@@ -2,8 +2,8 @@
 
 The short version (studies/u_tube/scene_short.json: dx = 2 m, 962 liquid particles, 1000 spheres, 15 s,
 C = 150 m^2 in eq 19) is in the regime of eq 27: the block's resistance dominates and Delta H decays
-without oscillating. Measured here: rate 0.254 1/s over 2.5-10.2 s (32 samples), R^2 = 0.997,
-k = 1.3e-3 m^2, C(eq 29) = 0.013; the control without the block oscillates (period 12.0 s) and is down
+without oscillating. Measured here: rate 0.240 1/s over 2.5-11.0 s (35 samples), R^2 = 0.984,
+C(eq 29) = 0.012 (an earlier state of the code gave 0.254 1/s and R^2 = 0.997); the control without the block oscillates (period 12.0 s) and is down
 to half of Delta H0 in 2.25 s (3.75 s with the block). Wall time of this module: 22 s on an idle
 machine (coupled run 14 s, control 6 s), 33-63 s with the second core busy.
 """
@@ -39,7 +39,7 @@ def test_short_u_tube_decays_exponentially_through_the_block(runs):
     assert block["regime"] == "monotonic", block
     assert block["max_rebound"] <= 0.25, block["max_rebound"]
     # The fit window spans 0.7 to 0.1 of Delta H0 (a factor 7). R^2 > 0.98: the level staircase of
-    # 0.08 m steps costs little (measured 0.997), a decay linear in time over the same range gives
+    # 0.08 m steps costs little (measured 0.984), a decay linear in time over the same range gives
     # 0.94, so the threshold asks for an exponential.
     t0, t1 = block["window"]
     assert t1 - t0 > 4.0 and block["n_points"] >= 16, block
