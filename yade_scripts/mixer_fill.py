@@ -38,7 +38,7 @@ except Exception as err:  # a bad scene: say so and stop (YADE would otherwise d
 radius = 0.5 * m["solid_diameter"]
 material = yade_build.contact_material(contact, scene["solids"]["density"])
 _, blades = yade_build.add_walls(geo, m, material)
-ids = yade_build.add_solids(centres, np.full(len(centres), radius), material)
+ids = yade_build.add_solids(centres, np.full(len(centres), radius), material, m["solid_rotation"])
 yade_build.set_engines(scene["gravity"], m["fill_damping"], blades, geo.axis_point)
 O.dt = scene["dem"]["dt"]
 print(f"[mixer-fill] {len(ids)} solids (d = {m['solid_diameter']} m), dt = {O.dt:.3g} s; settling until "

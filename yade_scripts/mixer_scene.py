@@ -37,7 +37,7 @@ geo = MixerGeometry.from_scene(m)
 schedule = BladeSchedule.from_scene(m)
 material = yade_build.contact_material(contact, scene["solids"]["density"])
 _, blades = yade_build.add_walls(geo, m, material)
-ids = yade_build.add_solids(bed["centres"], bed["radii"], material)
+ids = yade_build.add_solids(bed["centres"], bed["radii"], material, m["solid_rotation"])
 yade_build.set_engines(scene["gravity"], 0.0, blades, geo.axis_point)
 O.dt = scene["dem"]["dt"]
 attach.couple(ids)

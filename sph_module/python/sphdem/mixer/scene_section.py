@@ -38,6 +38,8 @@ MIXER_SCHEMA = {
     "initial_angle_deg": (0.0, "blade angle at rest [deg]"),
     "solid_diameter": (0.01, "[m] (Table 4)"),
     "solid_count": (19440, "number of solid spheres (Table 4); two species, one per half"),
+    "solid_rotation": (True, "false: the solids do not rotate (the paper's DEM ignores torque, sec 2.2); YADE then "
+                             "skips their rotation"),
     "liquid_content": (0.094, "liquid volume / (liquid + solid volume) [-]; Table 4's 1060 liquid with "
                               "19,440 solids is 0.094"),
     "fill_spacing": (1.15, "solids are generated on a lattice of this spacing / d before they settle"),
@@ -88,6 +90,8 @@ def mixer_defaults(section: dict) -> dict:
     if m["hub_radius"] + m["blade_length"] + 0.5 * m["blade_thickness"] >= r_vessel:
         raise SceneError(f"mixer.blade_length = {m['blade_length']} m: the blade tip (hub + length) must stay inside "
                          f"the vessel radius {r_vessel} m")
+    if not isinstance(m["solid_rotation"], bool):
+        raise SceneError("mixer.solid_rotation must be true or false")
     if m["refill"] not in ("auto", "never"):
         raise SceneError(f"mixer.refill = {m['refill']!r}: must be 'auto' or 'never'")
     if m["fill_spacing"] < 1.0:

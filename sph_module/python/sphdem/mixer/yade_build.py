@@ -44,9 +44,14 @@ def add_walls(geo, mixer: dict, material) -> tuple[list, list]:
     return vessel, blades
 
 
-def add_solids(centres, radii, material) -> list:
-    return [O.bodies.append(utils.sphere(tuple(map(float, c)), float(r), material=material))
-            for c, r in zip(centres, radii)]
+def add_solids(centres, radii, material, rotation: bool = True) -> list:
+    """Spheres; rotation=False blocks their rotational degrees of freedom (torque-free solids)."""
+    ids = [O.bodies.append(utils.sphere(tuple(map(float, c)), float(r), material=material))
+           for c, r in zip(centres, radii)]
+    if not rotation:
+        for i in ids:
+            O.bodies[i].state.blockedDOFs = "XYZ"
+    return ids
 
 
 def set_engines(gravity, damping: float, blade_ids: list, axis_point) -> None:
