@@ -103,7 +103,11 @@ def main(argv=None) -> int:
             return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout)
         if args.command == "mixer":
             from sphdem.mixer.experiment import run_mixer
-            return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots)
+            try:
+                return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots)
+            except RuntimeError as err:  # the fill failed; YADE printed why above
+                print(f"sphdem: error: {err}", file=sys.stderr)
+                return 3
         if args.command == "demo":
             from sphdem.analysis.dam_break import run_and_report
             return run_and_report(DEMO_SCENE, args.out)

@@ -27,8 +27,8 @@ FILL_SCRIPT = REPO / "yade_scripts" / "mixer_fill.py"
 # Keys that change the settled bed; anything else (liquid, schedule, time) reuses it.
 FILL_KEYS = ("vessel_diameter", "vessel_height", "axis_center", "floor_z", "vessel_segments", "blade_count",
              "blade_length", "blade_height", "blade_rake_angle_deg", "blade_thickness", "blade_clearance",
-             "hub_radius", "initial_angle_deg", "solid_diameter", "solid_count", "solid_rotation", "fill_spacing", "fill_jitter",
-             "fill_damping", "fill_max_time", "fill_rest_speed", "seed")
+             "hub_radius", "initial_angle_deg", "solid_diameter", "solid_count", "solid_rotation", "fill_spacing",
+             "fill_jitter", "fill_damping", "fill_max_time", "fill_rest_speed", "seed")
 
 
 def log(msg: str) -> None:
