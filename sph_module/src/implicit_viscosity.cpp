@@ -117,9 +117,10 @@ ImplicitSolveStats ImplicitViscositySolver::solve(const ParticleArrays& p, const
   std::vector<double>& z = z_;
   std::vector<double>& d = d_;
   std::vector<double>& q = q_;
-  r.assign(3 * n, 0.0);
-  z.assign(3 * n, 0.0);
-  q.assign(3 * n, 0.0);
+  // Sized only: apply() and the residual loop below write every entry.
+  r.resize(3 * n);
+  z.resize(3 * n);
+  q.resize(3 * n);
   // Preconditioned conjugate gradients from x0 = v*.
   apply(p, nl, velocity, q.data());
 #pragma omp parallel for schedule(static)

@@ -122,12 +122,7 @@ void Simulation::compute_rates() {
 
   {
     StageTimer t(stage_seconds_, "neighbours");
-    if (neighbours_.is_stale(p, c.domain)) {
-      // Store particles cell by cell before each build: as the flow mixes them, memory order would
-      // otherwise drift away from space order and the pair loops and builds slow down 2-3 fold.
-      sort_particles(neighbours_.spatial_order(p, c.domain));
-      neighbours_.rebuild(p, c.domain);
-    }
+    if (neighbours_.is_stale(p, c.domain)) rebuild_neighbours();
   }
 
   {
@@ -321,6 +316,8 @@ void Simulation::set_wall(std::size_t index, const WallPrimitive& wall) {
 }
 
 void Simulation::rebuild_neighbours() {
+  // Store particles cell by cell before each build: as the flow mixes them, memory order would
+  // otherwise drift away from space order and the pair loops and builds slow down 2-3 fold.
   sort_particles(neighbours_.spatial_order(particles_, config_.domain));
   neighbours_.rebuild(particles_, config_.domain);
 }

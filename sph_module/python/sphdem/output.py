@@ -24,6 +24,13 @@ SERIES = ("time", "dt", "kinetic_energy", "potential_energy", "max_speed", "max_
           "mean_density_error", "neighbours_per_particle")
 
 
+def append_row(dataset, value) -> None:
+    """Appends one row (a sample) to an extendible HDF5 dataset along its first axis."""
+    n = dataset.shape[0]
+    dataset.resize((n + 1,) + dataset.shape[1:])
+    dataset[n] = value
+
+
 class ResultFile:
     def __init__(self, path, scene: dict, particles: dict, sim, resume: dict | None = None):
         """A new result file; with `resume` ({'series': n, 'snapshots': n} of a checkpoint), the existing
@@ -69,12 +76,8 @@ class ResultFile:
 
     def sample(self, diag: dict) -> None:
         g = self.f["series"]
-        n = g["time"].shape[0]
-        for name in SERIES:
-            g[name].resize((n + 1,))
-            g[name][n] = diag[name]
-        g["momentum"].resize((n + 1, 3))
-        g["momentum"][n] = diag["momentum"]
+        for name in (*SERIES, "momentum"):
+            append_row(g[name], diag[name])
 
     def _write_state(self, group, sim) -> None:
         fluid = np.asarray(sim.kind) == 0

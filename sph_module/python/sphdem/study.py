@@ -25,6 +25,7 @@ import h5py
 import numpy as np
 
 from sphdem import scene as scene_mod
+from sphdem.cli import overrides_from
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -40,14 +41,8 @@ def read_cases(path: Path) -> list[dict]:
         raise scene_mod.SceneError(f"{path}: needs a header row with a 'case' column and one row per case")
     cases = []
     for k, row in enumerate(rows):
-        sets = {}
-        for key, text in row.items():
-            if key in ("case", "replicate_of"):
-                continue
-            try:
-                sets[key] = json.loads(text)
-            except json.JSONDecodeError:
-                sets[key] = text
+        # Cells parse as --set values do: JSON where it parses, else a string.
+        sets = overrides_from([f"{key}={text}" for key, text in row.items() if key not in ("case", "replicate_of")])
         if not row["case"]:
             raise scene_mod.SceneError(f"{path}: row {k + 2} has an empty 'case' name")
         cases.append({"case": row["case"], "sets": sets, "replicate_of": row.get("replicate_of") or None})
@@ -138,7 +133,7 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
         packing = REPO / "studies" / "results" / "packings" / f"packing_{fill_key(scene)}.npz"
         case["sets"] = {**case["sets"], "mixer.packing_file": str(packing)}
         prepare_packing(scene_path, sets, packing)
-        scenes[case["case"]] = scene_mod.load(scene_path, {**sets, "mixer.packing_file": str(packing)})
+        scenes[case["case"]] = scene
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout), cases))
     done = [(c, r) for c, r in zip(cases, results) if r["status"] == "completed"]

@@ -131,6 +131,15 @@ def _edges_for(d: dict, z_by_type, bins) -> np.ndarray:
     return np.asarray(bins, float)
 
 
+def _height_profile(h5_path, frame: int, bins):
+    """One frame binned by height: (frame dict, z per type, volume per type, bin edges, bin centres above
+    the floor) [m, m^3]."""
+    d = read_frame(h5_path, frame)
+    z_by_type, vol_by_type = _types(d)
+    edges = _edges_for(d, z_by_type, bins)
+    return d, z_by_type, vol_by_type, edges, 0.5 * (edges[1:] + edges[:-1]) - d["floor_z"]
+
+
 # ---------------------------------------------------------------- plots
 
 def _pyplot():
@@ -173,10 +182,7 @@ def plot_mixing_index(h5_path, out_png) -> Path:
 def plot_liquid_distribution_by_height(h5_path, out_png, frame: int = -1, bins=None) -> Path:
     """Paper Fig 10: per type, the fraction of its particles in each height bin (each type sums to 1)."""
     plt = _pyplot()
-    d = read_frame(h5_path, frame)
-    z_by_type, _ = _types(d)
-    edges = _edges_for(d, z_by_type, bins)
-    centres = 0.5 * (edges[1:] + edges[:-1]) - d["floor_z"]
+    d, z_by_type, _, edges, centres = _height_profile(h5_path, frame, bins)
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     for z, label, color, marker in zip(z_by_type, TYPE_LABELS, TYPE_COLORS, "os^"):
         if len(z):
@@ -193,11 +199,8 @@ def plot_liquid_distribution_by_height(h5_path, out_png, frame: int = -1, bins=N
 def plot_volume_fraction_by_height(h5_path, out_png, frame: int = -1, bins=None) -> Path:
     """Paper Fig 11: volume fraction of species 0, species 1 and liquid in each height bin (stacked)."""
     plt = _pyplot()
-    d = read_frame(h5_path, frame)
-    z_by_type, vol_by_type = _types(d)
-    edges = _edges_for(d, z_by_type, bins)
+    d, z_by_type, vol_by_type, edges, centres = _height_profile(h5_path, frame, bins)
     frac = np.nan_to_num(volume_fraction_by_height(z_by_type, vol_by_type, edges))
-    centres = 0.5 * (edges[1:] + edges[:-1]) - d["floor_z"]
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     left = np.zeros(len(centres))
     for row, label, color in zip(frac, TYPE_LABELS, TYPE_COLORS):

@@ -20,6 +20,7 @@ from sphdem.analysis.mixing import local_average_index
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
+from sphdem.output import append_row
 
 
 def blade_walls(scene: dict) -> list:
@@ -89,14 +90,8 @@ class MixerFluidSide:
             xi, lacey = idx["xi"], idx["lacey"]
         except ValueError:  # e.g. a bed too small for the RVE: recorded as NaN, the plots say so
             xi = lacey = float("nan")
-        g = self.group
-        k = g["time"].shape[0]
         for name, value in (("time", t), ("blade_angle", self.schedule.angle(t)), ("mixing_index", xi),
-                            ("lacey_index", lacey)):
-            g[name].resize((k + 1,))
-            g[name][k] = value
-        g["solid_position"].resize((k + 1, len(self.species), 3))
-        g["solid_position"][k] = solids.astype(np.float32)
-        g["liquid_position"].resize((k + 1, self.n_liquid, 3))
-        g["liquid_position"][k] = liquid.astype(np.float32)
+                            ("lacey_index", lacey), ("solid_position", solids.astype(np.float32)),
+                            ("liquid_position", liquid.astype(np.float32))):
+            append_row(self.group[name], value)
         self.last_index = xi

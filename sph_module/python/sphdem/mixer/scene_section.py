@@ -162,16 +162,15 @@ def expand(raw: dict) -> dict:
                          f"height {m['vessel_height']} m")
 
     count = liquid_count(m, dx)
-    if m["liquid_content"] > 0 and count == 0:
-        raise SceneError(f"mixer.liquid_content = {m['liquid_content']} gives no liquid particle of spacing {dx} m")
+    if count == 0:
+        raise SceneError(f"mixer.liquid_content = {m['liquid_content']} gives no liquid particle of spacing {dx} m "
+                         "(a dry mixer needs no liquid side and is not supported yet)")
     per_layer = math.pi * (r - 0.5 * dx) ** 2 / dx ** 2
     layers = max(1, math.ceil(1.05 * count / per_layer))
     liq["regions"] = [{"cylinder": {"center": [cx, cy, bed_top + 0.5 * dx * 1.01], "axis": [0, 0, 1],
                                     "radius": r - 0.5 * dx, "length": layers * dx}}]
     liq["count"] = count
     liq["count_seed"] = m["seed"]
-    if count == 0:
-        raise SceneError("mixer.liquid_content = 0: a dry mixer needs no liquid side; not supported yet")
 
     cp = raw.setdefault("coupling", {})
     # eq 19's C: the paper used its fitted 8.07e-7 m^2 in the mixer too. Our U-tube calibration (C = 70.9 m^2)

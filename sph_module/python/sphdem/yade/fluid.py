@@ -25,7 +25,7 @@ from sphdem.build import make_simulation
 from sphdem.cli import overrides_from
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
-from sphdem.output import ResultFile
+from sphdem.output import ResultFile, append_row
 from sphdem.reach import cell_width, write_occupancy
 from sphdem.solids import sphere_list
 from sphdem.yade._yade_peer import FoamCouplingPeer
@@ -50,19 +50,15 @@ class CoupledRecorder:
 
     def sample(self, t: float, bodies: np.ndarray, forces: np.ndarray) -> None:
         g = self.f["coupled"]
-        k = g["time"].shape[0]
-        g["time"].resize((k + 1,))
-        g["time"][k] = t
+        append_row(g["time"], t)
         # With a reach-limited list the exchanged spheres change; rows past the list are NaN.
         m = min(self.n, len(bodies))
         for name, data in (("sphere_position", bodies[:m, 0:3]), ("sphere_velocity", bodies[:m, 3:6]),
                            ("sphere_force", forces[:m])):
-            g[name].resize((k + 1, self.n, 3))
             row = np.full((self.n, 3), np.nan)
             row[:m] = data
-            g[name][k] = row
-        g["total_force_on_spheres"].resize((k + 1, 3))
-        g["total_force_on_spheres"][k] = forces.sum(axis=0)
+            append_row(g[name], row)
+        append_row(g["total_force_on_spheres"], forces.sum(axis=0))
 
 
 def run(scene: dict, out_path: str, silence_timeout: float) -> int:
