@@ -21,3 +21,6 @@ add_test(NAME coupling_unit_tests COMMAND coupling_unit_tests)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/yade/CMakeLists.txt)
   add_subdirectory(yade)
 endif()
+
+# The in-process LIGGGHTS backend (its fix style, error handling and Python module).
+add_subdirectory(liggghts)

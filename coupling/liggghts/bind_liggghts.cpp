@@ -1,0 +1,139 @@
+// Python module sphdem.liggghts._liggghts: a LIGGGHTS instance in this process (MPI_COMM_WORLD; import
+// mpi4py first so MPI is initialised), our styles registered in it, the liquid factory that
+// `fix sphdem/coupling` calls, and the atoms gathered on rank 0 (for fills and statistics).
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include <mpi.h>
+
+#include "atom.h"
+#include "fix_sphdem_coupling.hpp"
+#include "input.h"
+#include "lammps.h"
+#include "style_registry.hpp"
+#include "update.h"
+
+namespace py = pybind11;
+namespace lg = sphdem::liggghts;
+
+namespace {
+
+class Instance {
+ public:
+  explicit Instance(std::vector<std::string> args) {
+    int initialised = 0;
+    MPI_Initialized(&initialised);
+    if (!initialised) throw std::runtime_error("MPI is not initialised: import mpi4py.MPI before sphdem.liggghts");
+    args.insert(args.begin(), "liggghts");
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    lmp_ = new LAMMPS_NS::LAMMPS(int(argv.size()), argv.data(), MPI_COMM_WORLD);
+    lg::register_styles(lmp_);
+  }
+  ~Instance() { close(); }
+
+  void close() {
+    delete lmp_;
+    lmp_ = nullptr;
+  }
+  LAMMPS_NS::LAMMPS* get() const {
+    if (!lmp_) throw std::runtime_error("the LIGGGHTS instance is closed");
+    return lmp_;
+  }
+  void command(const std::string& line) { get()->input->one(line.c_str()); }
+  void file(const std::string& path) { get()->input->file(path.c_str()); }
+  double time() const { return get()->update->get_cur_time(); }
+  long long step() const { return get()->update->ntimestep; }
+  long long natoms() const { return get()->atom->natoms; }
+
+  // Rank 0: (N, 8) tag x y z vx vy vz radius of every atom, ascending tag; other ranks: None.
+  py::object gather_atoms() const {
+    auto* atom = get()->atom;
+    int rank = 0, ranks = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+    std::vector<double> mine;
+    mine.reserve(std::size_t(atom->nlocal) * 8);
+    for (int i = 0; i < atom->nlocal; ++i)
+      mine.insert(mine.end(), {double(atom->tag[i]), atom->x[i][0], atom->x[i][1], atom->x[i][2],
+                               atom->v[i][0], atom->v[i][1], atom->v[i][2], atom->radius ? atom->radius[i] : 0.0});
+    int count = int(mine.size());
+    std::vector<int> counts(ranks), displs(ranks, 0);
+    MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+    std::vector<double> all;
+    if (rank == 0) {
+      for (int r = 1; r < ranks; ++r) displs[r] = displs[r - 1] + counts[r - 1];
+      all.resize(displs.back() + counts.back());
+    }
+    MPI_Gatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
+                MPI_COMM_WORLD);
+    if (rank != 0) return py::none();
+    const py::ssize_t n = py::ssize_t(all.size() / 8);
+    std::vector<py::ssize_t> order(n);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](auto a, auto b) { return all[a * 8] < all[b * 8]; });
+    py::array_t<double> out({n, py::ssize_t(8)});
+    auto o = out.mutable_unchecked<2>();
+    for (py::ssize_t k = 0; k < n; ++k)
+      for (int c = 0; c < 8; ++c) o(k, c) = all[order[k] * 8 + c];
+    return std::move(out);
+  }
+
+ private:
+  LAMMPS_NS::LAMMPS* lmp_ = nullptr;
+};
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+}  // namespace
+
+PYBIND11_MODULE(_liggghts, m) {
+  m.doc() = "LIGGGHTS 3.8 in this process, with the sphdem/coupling fix style";
+  py::register_exception<lg::LiggghtsError>(m, "LiggghtsError", PyExc_RuntimeError);
+
+  py::class_<Instance>(m, "Instance")
+      .def(py::init<std::vector<std::string>>(), py::arg("args"),
+           "command-line arguments without the program name, e.g. ['-log', 'none', '-screen', 'file']")
+      .def("command", &Instance::command, py::arg("line"))
+      .def("file", &Instance::file, py::arg("path"))
+      .def("close", &Instance::close)
+      .def_property_readonly("time", &Instance::time, "simulated time [s]")
+      .def_property_readonly("step", &Instance::step)
+      .def_property_readonly("natoms", &Instance::natoms)
+      .def("gather_atoms", &Instance::gather_atoms,
+           "rank 0: (N, 8) tag x y z vx vy vz radius [SI], ascending tag; other ranks: None (collective)");
+
+  m.def("set_liquid_factory",
+        [](py::function factory) {
+          // The factory returns a Python callable exchange(bodies (n, 7) view, advance, dt) -> forces (n, 3).
+          lg::set_liquid_factory([factory](const std::string& id, const std::vector<std::string>& args) {
+            py::object exchange = factory(id, args);
+            return lg::Exchange([exchange](const double* bodies, int n, bool advance, double dt, double* forces) {
+              py::array_t<double> view({py::ssize_t(n), py::ssize_t(7)}, bodies);  // a copy: LIGGGHTS reuses the buffer
+              Array result = exchange(view, advance, dt);
+              if (result.ndim() != 2 || result.shape(0) != n || result.shape(1) != 3)
+                throw std::runtime_error("the liquid's exchange must return an (n, 3) array of forces [N]");
+              std::copy_n(result.data(), std::size_t(n) * 3, forces);
+            });
+          });
+        },
+        py::arg("factory"), "factory(fix_id, [key, value, ...]) -> exchange(bodies, advance, dt) -> forces");
+  m.def("clear_liquid_factory", [] { lg::set_liquid_factory(nullptr); });
+  m.def("exchange_timings", [](const std::string& fix_id) {
+    const auto t = lg::exchange_timings(fix_id);
+    py::dict d;
+    d["steps"] = t.steps;
+    d["spheres"] = t.spheres;
+    d["gather_s"] = t.gather_s;
+    d["liquid_s"] = t.liquid_s;
+    d["wait_s"] = t.wait_s;
+    return d;
+  });
+}

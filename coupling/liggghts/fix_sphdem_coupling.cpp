@@ -1,0 +1,169 @@
+#include "fix_sphdem_coupling.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+#include <stdexcept>
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "update.h"
+
+namespace sphdem::liggghts {
+namespace {
+
+constexpr int kPacked = 8;  // tag x y z vx vy vz radius
+constexpr int kBody = 7;    // x y z vx vy vz radius
+
+LiquidFactory& factory() {
+  static LiquidFactory f;
+  return f;
+}
+
+std::map<std::string, ExchangeTimings>& timings() {
+  static std::map<std::string, ExchangeTimings> t;
+  return t;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+void set_liquid_factory(LiquidFactory f) { factory() = std::move(f); }
+
+ExchangeTimings exchange_timings(const std::string& fix_id) {
+  auto it = timings().find(fix_id);
+  return it == timings().end() ? ExchangeTimings{} : it->second;
+}
+
+FixSphdemCoupling::FixSphdemCoupling(LAMMPS_NS::LAMMPS* lmp, int narg, char** arg)
+    : LAMMPS_NS::Fix(lmp, narg, arg), fix_id_(arg[0]) {
+  MPI_Comm_rank(world, &rank_);
+  MPI_Comm_size(world, &ranks_);
+  if ((narg - 3) % 2 != 0)
+    error->all(FLERR, "fix sphdem/coupling: arguments must be key value pairs (scene FILE out FILE)");
+  if (!atom->radius_flag) error->all(FLERR, "fix sphdem/coupling needs per-atom radius (atom_style granular)");
+  std::vector<std::string> args(arg + 3, arg + narg);
+  // The factory may fail on rank 0 only (a bad scene): every rank must hear of it, or the others would
+  // wait in the first exchange for ever.
+  int ok = 1;
+  std::string why;
+  if (rank_ == 0) {
+    try {
+      if (!factory()) throw std::runtime_error("no liquid factory is registered: run LIGGGHTS input scripts "
+                                               "that use sphdem/coupling with `python3 -m sphdem liggghts`");
+      liquid_ = factory()(fix_id_, args);
+      if (!liquid_) throw std::runtime_error("the liquid factory returned no exchange");
+    } catch (const std::exception& e) {
+      ok = 0;
+      why = e.what();
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) {
+    if (rank_ == 0) throw std::runtime_error("fix sphdem/coupling: " + why);
+    throw std::runtime_error("fix sphdem/coupling: the liquid on rank 0 could not be built");
+  }
+  timings()[fix_id_] = ExchangeTimings{};
+}
+
+FixSphdemCoupling::~FixSphdemCoupling() = default;
+
+int FixSphdemCoupling::setmask() { return LAMMPS_NS::FixConst::POST_FORCE; }
+
+void FixSphdemCoupling::init() {
+  if (!atom->radius) error->all(FLERR, "fix sphdem/coupling: atoms have no radius");
+}
+
+// LIGGGHTS recomputes every force when a run starts: the liquid's forces of its current state are added
+// again, without stepping it.
+void FixSphdemCoupling::setup(int) { exchange(false); }
+
+void FixSphdemCoupling::post_force(int) { exchange(true); }
+
+void FixSphdemCoupling::exchange(bool advance) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ExchangeTimings& timing = timings()[fix_id_];
+  const int nlocal = atom->nlocal;
+  const int* mask = atom->mask;
+  const int* tag = atom->tag;
+  double** x = atom->x;
+  double** v = atom->v;
+  const double* radius = atom->radius;
+  packed_.clear();
+  std::vector<int> local;  // owned atoms of the group, in packing order
+  local.reserve(nlocal);
+  for (int i = 0; i < nlocal; ++i) {
+    if (!(mask[i] & groupbit)) continue;
+    local.push_back(i);
+    packed_.insert(packed_.end(), {double(tag[i]), x[i][0], x[i][1], x[i][2], v[i][0], v[i][1], v[i][2],
+                                   radius[i]});
+  }
+  const int mine = int(packed_.size());
+  counts_.assign(ranks_, 0);
+  MPI_Gather(&mine, 1, MPI_INT, counts_.data(), 1, MPI_INT, 0, world);
+  int total = 0;
+  if (rank_ == 0) {
+    displs_.assign(ranks_, 0);
+    for (int r = 1; r < ranks_; ++r) displs_[r] = displs_[r - 1] + counts_[r - 1];
+    total = displs_.back() + counts_.back();
+    gathered_.resize(total);
+  }
+  MPI_Gatherv(packed_.data(), mine, MPI_DOUBLE, gathered_.data(), counts_.data(), displs_.data(), MPI_DOUBLE,
+              0, world);
+
+  int status = 0;
+  std::exception_ptr failure;
+  double liquid_s = 0.0, wait_s = 0.0;
+  const auto t_liquid = std::chrono::steady_clock::now();
+  if (rank_ == 0) {
+    const int n = total / kPacked;
+    order_.resize(n);
+    std::iota(order_.begin(), order_.end(), 0);
+    std::sort(order_.begin(), order_.end(),
+              [&](int a, int b) { return gathered_[a * kPacked] < gathered_[b * kPacked]; });
+    bodies_.resize(std::size_t(n) * kBody);
+    for (int k = 0; k < n; ++k)
+      std::copy_n(&gathered_[order_[k] * kPacked + 1], kBody, &bodies_[std::size_t(k) * kBody]);
+    sorted_forces_.assign(std::size_t(n) * 3, 0.0);
+    const auto t_call = std::chrono::steady_clock::now();
+    try {
+      liquid_(bodies_.data(), n, advance, update->dt, sorted_forces_.data());
+    } catch (...) {
+      failure = std::current_exception();
+      status = 1;
+    }
+    liquid_s = seconds_since(t_call);
+    timing.spheres = n;
+    gathered_forces_.resize(std::size_t(n) * 3);
+    for (int k = 0; k < n; ++k)
+      std::copy_n(&sorted_forces_[std::size_t(k) * 3], 3, &gathered_forces_[std::size_t(order_[k]) * 3]);
+    force_counts_.resize(ranks_);
+    force_displs_.resize(ranks_);
+    for (int r = 0; r < ranks_; ++r) {
+      force_counts_[r] = counts_[r] / kPacked * 3;
+      force_displs_[r] = displs_[r] / kPacked * 3;
+    }
+  }
+  MPI_Bcast(&status, 1, MPI_INT, 0, world);
+  if (rank_ != 0) wait_s = seconds_since(t_liquid);
+  if (status != 0) {
+    if (rank_ == 0) std::rethrow_exception(failure);
+    throw std::runtime_error("the liquid on rank 0 stopped (its message is on rank 0's output)");
+  }
+  local_forces_.resize(local.size() * 3);
+  MPI_Scatterv(gathered_forces_.data(), force_counts_.data(), force_displs_.data(), MPI_DOUBLE,
+               local_forces_.data(), int(local_forces_.size()), MPI_DOUBLE, 0, world);
+  double** f = atom->f;
+  for (std::size_t j = 0; j < local.size(); ++j)
+    for (int c = 0; c < 3; ++c) f[local[j]][c] += local_forces_[j * 3 + c];
+  if (advance) ++timing.steps;
+  timing.liquid_s += liquid_s;
+  timing.wait_s += wait_s;
+  timing.gather_s += seconds_since(t0) - liquid_s - wait_s;
+}
+
+}  // namespace sphdem::liggghts

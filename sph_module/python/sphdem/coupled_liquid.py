@@ -1,0 +1,172 @@
+"""The SPH liquid of a coupled run, whatever the DEM backend (YADE over FoamCoupling, LIGGGHTS in process).
+
+A backend hands over the spheres as an (n, 7) array x y z vx vy vz radius [m, m/s, m] in a fixed order and
+applies the returned (n, 3) forces [N] in the same DEM step. Per DEM step of length dt:
+
+    begin(dt)      records due at the current time; liquid sub-steps when its own stable step is shorter
+                   than dt (spheres move kinematically during them); kick + drift of the last sub-step
+    finish(bodies) sphere states at t + dt; liquid rates at t + dt with them (eq 15 density, eq 6 + eq 7 x
+                   lambda forces), kick; returns the equal and opposite forces on the spheres
+
+Both sides thus use forces evaluated at the same instant, and momentum is exchanged exactly. YADE calls
+begin() before it waits for the spheres (the liquid's kick and drift overlap YADE's step); LIGGGHTS calls
+step() = begin() + finish() from its fix.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time as wallclock
+
+import numpy as np
+
+from sphdem.build import make_simulation
+from sphdem.coupling_setup import make_coupling
+from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
+from sphdem.output import ResultFile, append_row
+
+
+def log(msg: str) -> None:
+    print(f"[sphdem-fluid] {msg}", file=sys.stderr, flush=True)
+
+
+class CoupledRecorder:
+    """Sphere states and coupling forces at every series sample, next to the liquid's HDF5 series."""
+
+    def __init__(self, result_file: ResultFile, n_spheres: int, max_tracked: int = 100):
+        self.f = result_file.f
+        self.n = min(n_spheres, max_tracked)  # the first spheres of the list are tracked
+        g = self.f.create_group("coupled")
+        g.attrs["tracked_spheres"] = self.n
+        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
+        for name in ("sphere_position", "sphere_velocity", "sphere_force"):
+            g.create_dataset(name, shape=(0, self.n, 3), maxshape=(None, self.n, 3), dtype="f8")
+        g.create_dataset("total_force_on_spheres", shape=(0, 3), maxshape=(None, 3), dtype="f8")
+
+    def sample(self, t: float, bodies: np.ndarray, forces: np.ndarray) -> None:
+        g = self.f["coupled"]
+        append_row(g["time"], t)
+        # With a reach-limited list the exchanged spheres change; rows past the list are NaN.
+        m = min(self.n, len(bodies))
+        for name, data in (("sphere_position", bodies[:m, 0:3]), ("sphere_velocity", bodies[:m, 3:6]),
+                           ("sphere_force", forces[:m])):
+            row = np.full((self.n, 3), np.nan)
+            row[:m] = data
+            append_row(g[name], row)
+        append_row(g["total_force_on_spheres"], forces.sum(axis=0))
+
+
+class CoupledLiquid:
+    def __init__(self, scene: dict, out_path: str, backend: str):
+        self.scene = scene
+        self.sim, particles = make_simulation(scene, blade_walls(scene) if scene["mixer"] is not None else ())
+        self.coupling, values = make_coupling(scene, self.sim)
+        log(f"{int((particles['kind'] == 0).sum())} liquid particles; k_visc = {values['viscous_multiplier']} "
+            f"({values['viscous_multiplier_source']}), C = {values['darcy_constant']} m^2 "
+            f"({values['darcy_constant_source']}); DEM backend {backend}")
+        self.result_file = ResultFile(out_path, scene, particles, self.sim)
+        self.result_file.f.attrs["coupling"] = str(values)
+        self.result_file.f.attrs["dem_backend"] = backend
+        self.side = (MixerFluidSide(scene, self.sim, self.result_file, len(scene["walls"]))
+                     if scene["mixer"] is not None else None)
+        # Sub-steps keep the automatic safety margin C / 0.3, and at least 10 % below the limit: the limit
+        # is taken once per DEM step and may fall during its sub-steps (at C = 0.3 they would sit on it).
+        self.courant_ratio = min(scene["time"]["courant"] / 0.3, 0.9)
+        self.series_dt = scene["output"]["series_interval"]
+        self.snap_dt = scene["output"]["snapshot_interval"]
+        self.next_series = self.next_snap = 0.0
+        self.bodies = self.forces = self.recorder = None
+        self.n_sub = 1
+        self.dem_dt = float("nan")
+        self.substeps_total = self.exchanged_total = self.exchanges = 0
+        self.start_wall = self.last_progress = wallclock.perf_counter()
+
+    def start(self, bodies: np.ndarray) -> np.ndarray:
+        """The first spheres (no step): liquid rates with them, and the forces on them."""
+        self.bodies = np.array(bodies, dtype=float)
+        self._set_spheres(self.bodies)
+        self.sim.refresh_rates()
+        self.recorder = CoupledRecorder(self.result_file, len(self.bodies))
+        self.start_wall = self.last_progress = wallclock.perf_counter()
+        return self._forces()
+
+    def begin(self, dem_dt: float) -> None:
+        sim, side = self.sim, self.side
+        self.dem_dt = dem_dt
+        if sim.time >= self.next_series * (1 - 1e-12):
+            self.result_file.sample(sim.diagnostics())
+            self.recorder.sample(sim.time, self.bodies, self.forces)
+            self.next_series += self.series_dt
+        if side:
+            side.maybe_record(sim.time, self.bodies, sim)
+        if self.snap_dt > 0 and sim.time >= self.next_snap * (1 - 1e-12):
+            self.result_file.snapshot(sim)
+            self.next_snap += self.snap_dt
+        limit = sim.stable_limit()[0] * self.courant_ratio
+        self.n_sub = max(1, math.ceil(dem_dt / limit * (1 - 1e-12)))
+        tau = dem_dt / self.n_sub
+        for _ in range(self.n_sub - 1):  # spheres move kinematically during the liquid's sub-steps
+            self._begin_substep(tau)
+            self.bodies[:, 0:3] += tau * self.bodies[:, 3:6]
+            self._set_spheres(self.bodies)
+            sim.end_step()
+        self._begin_substep(tau)
+
+    def finish(self, bodies: np.ndarray) -> np.ndarray:
+        self.bodies = np.array(bodies, dtype=float)
+        self._set_spheres(self.bodies)
+        self.sim.end_step()
+        self.substeps_total += self.n_sub
+        self.exchanged_total += len(self.bodies)
+        self.exchanges += 1
+        forces = self._forces()
+        self._progress()
+        return forces
+
+    def step(self, bodies: np.ndarray, dem_dt: float) -> np.ndarray:
+        self.begin(dem_dt)
+        return self.finish(bodies)
+
+    def end_without_spheres(self) -> None:
+        """The DEM ended after begin(): finish the begun step with the last sphere states."""
+        self.sim.end_step()
+
+    def close(self, status: str, message: str, attrs: dict | None = None) -> float:
+        """Final snapshot and frame, run status; returns the wall time of the coupled loop [s]."""
+        wall = wallclock.perf_counter() - self.start_wall
+        f = self.result_file
+        f.snapshot(self.sim)
+        if self.side and status == "completed" and self.bodies is not None:
+            self.side.maybe_record(self.sim.time, self.bodies, self.sim, force=True)
+        f.f.attrs["mean_exchanged_spheres"] = self.exchanged_total / max(1, self.exchanges)
+        f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())
+        for key, value in (attrs or {}).items():
+            f.f.attrs[key] = value
+        f.finish(status, message, wall, self.sim.step_count, self.sim)
+        log(f"{status}: t = {self.sim.time:.4g} s, {self.sim.step_count} liquid steps ({self.substeps_total} "
+            f"in coupled steps), wall {wall:.1f} s")
+        return wall
+
+    def _begin_substep(self, tau: float) -> None:
+        self.sim.set_time_step(tau)
+        t_new = self.sim.time + tau
+        self.sim.begin_step()
+        if self.side:
+            self.side.move_blades(self.sim, t_new)
+
+    def _set_spheres(self, bodies: np.ndarray) -> None:
+        self.coupling.set_spheres(bodies[:, 0:3], bodies[:, 3:6], bodies[:, 6])
+
+    def _forces(self) -> np.ndarray:
+        self.forces = np.array(self.coupling.sphere_forces, dtype=float).reshape(-1, 3)
+        return self.forces
+
+    def _progress(self) -> None:
+        now = wallclock.perf_counter()
+        if now - self.last_progress <= self.scene["output"]["progress_interval"]:
+            return
+        d = self.sim.diagnostics()
+        log(f"t = {self.sim.time:.4g}/{self.scene['time']['end']:.4g} s, DEM dt {self.dem_dt:.3g} s x "
+            f"{self.n_sub} liquid sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(self.bodies)} coupled spheres"
+            + (f", mixing index {self.side.last_index:.3f}" if self.side else ""))
+        self.last_progress = now
