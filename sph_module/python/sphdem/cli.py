@@ -38,7 +38,18 @@ def print_keys(schema: dict, prefix: str = "") -> None:
         print(f"{prefix + key:34s} {shown:22s} {text}")
 
 
+def add_backend_options(parser) -> None:
+    parser.add_argument("--dem", choices=("yade", "liggghts"), default="yade",
+                        help="DEM backend: YADE over FoamCoupling (default) or LIGGGHTS in process")
+    parser.add_argument("--ranks", type=int, default=1,
+                        help="MPI ranks of the LIGGGHTS DEM (--dem liggghts; the liquid runs on rank 0)")
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["liggghts"]:  # its own arguments, like the stock LIGGGHTS binary
+        from sphdem.liggghts.frontend import main as liggghts_main
+        return liggghts_main(argv[1:])
     ap = argparse.ArgumentParser(prog="sphdem", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scene file")
@@ -56,12 +67,16 @@ def main(argv=None) -> int:
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", type=Path, required=True, help="HDF5 output of the fluid side")
     cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
+    add_backend_options(cp)
     mx = sub.add_parser("mixer", help="the default experiment: high-shear mixer (fill, coupled YADE + SPH run, plots)")
     mx.add_argument("scene", type=Path, nargs="?", default=MIXER_SCENE)
     mx.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     mx.add_argument("--out", type=Path, default=Path("out/mixer.h5"), help="HDF5 result (default out/mixer.h5)")
     mx.add_argument("--timeout", type=float, default=None, help="wall-clock limit of the coupled run [s]")
     mx.add_argument("--no-plots", action="store_true")
+    add_backend_options(mx)
+    sub.add_parser("liggghts", help="run a LIGGGHTS input script with the sphdem/coupling fix style "
+                                    "(`sphdem liggghts SCRIPT.in --help`)")
     st = sub.add_parser("study", help="a parametric study: one mixer run per row of DIR/cases.csv, one comparison plot")
     st.add_argument("study_dir", type=Path)
     st.add_argument("--size", choices=("reduced", "paper"), default="reduced")
@@ -96,6 +111,9 @@ def main(argv=None) -> int:
             from sphdem.calibration import main as calibrate
             return calibrate(args.full, args.only, args.darcy_target)
         if args.command == "coupled":
+            if args.dem == "liggghts":
+                from sphdem.liggghts.run import run_coupled
+                return run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks, args.timeout)
             from sphdem.coupled_run import run_coupled_scene
             return run_coupled_scene(args.scene, args.out, args.set, args.timeout)
         if args.command == "study":
@@ -104,7 +122,8 @@ def main(argv=None) -> int:
         if args.command == "mixer":
             from sphdem.mixer.experiment import run_mixer
             try:
-                return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots)
+                return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots,
+                                 dem=args.dem, ranks=args.ranks)
             except RuntimeError as err:  # the fill failed; YADE printed why above
                 print(f"sphdem: error: {err}", file=sys.stderr)
                 return 3

@@ -1,0 +1,76 @@
+"""`python3 -m sphdem liggghts SCRIPT.in`: runs an ordinary LIGGGHTS input script in this process, with
+our `fix sphdem/coupling` style available to it. Under `mpirun -np N` every rank runs the script (LIGGGHTS'
+own domain decomposition); the liquid lives on rank 0.
+
+  fix liquid all sphdem/coupling scene studies/settling_sphere/scene.json out out/settling.h5
+
+Exit codes: 0 completed; 2 a LIGGGHTS error or a bad argument (the message is printed); 3 the liquid went
+unstable (its last good state is in the HDF5 file, group /last_good).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from sphdem import _core
+from sphdem.liggghts import instance, liquid
+from sphdem.liggghts.instance import LiggghtsError
+
+
+def log(msg: str) -> None:
+    print(f"[sphdem-liggghts] {msg}", file=sys.stderr, flush=True)
+
+
+def statistics(fix: liquid.LiquidOfFix, wall: float, ranks: int) -> dict:
+    t = instance._liggghts.exchange_timings(fix.fix_id)
+    return {"backend": "liggghts", "ranks": ranks, "steps": t["steps"], "solids": t["spheres"],
+            "dt": fix.scene["dem"]["dt"], "wall_seconds": wall, "liquid_seconds": t["liquid_s"],
+            "exchange_seconds": t["gather_s"], "dem_seconds": max(0.0, wall - t["liquid_s"] - t["gather_s"]),
+            "max_overlap_fraction": (fix.max_overlap / (2 * float(fix.liquid.bodies[:, 6].max()))
+                                     if fix.liquid.bodies is not None else float("nan"))}
+
+
+def run_script(path: str, variables: dict, screen: str) -> int:
+    instance._liggghts.set_liquid_factory(liquid.factory)
+    rank, ranks = instance.rank(), instance.ranks()
+    status, message, rc = "completed", "", 0
+    lmp = None
+    start = time.perf_counter()
+    try:
+        lmp = instance.open_instance(screen, variables=variables)
+        lmp.file(path)
+    except _core.InstabilityError as err:
+        status, message, rc = "unstable", str(err), 3
+    except (LiggghtsError, ValueError, OSError, RuntimeError) as err:
+        if "liquid on rank 0 stopped" in str(err):
+            return 3  # rank 0 reports it
+        status, message, rc = "failed", str(err), 2
+    wall = time.perf_counter() - start
+    if rc and rank == 0:
+        log(("STOPPED: " if rc == 3 else "ERROR: ") + message)
+    for fix in liquid.LIQUIDS.values():
+        stats = statistics(fix, wall, ranks)
+        fix.liquid.close(status, message, {"dem_statistics": json.dumps(stats)})
+        log(f"{fix.fix_id}: {stats['steps']} DEM steps on {ranks} rank(s), wall {wall:.1f} s: DEM "
+            f"{stats['dem_seconds']:.1f} s, liquid + coupling {stats['liquid_seconds']:.1f} s, gather/scatter "
+            f"{stats['exchange_seconds']:.2f} s; largest overlap {100 * stats['max_overlap_fraction']:.3g} % of d")
+    if lmp is not None:
+        lmp.close()
+    return rc
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("script", help="LIGGGHTS input script")
+    ap.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                    help="LIGGGHTS index variable, as -var NAME VALUE of the stock binary")
+    ap.add_argument("--screen", default="/dev/stdout",
+                    help="where LIGGGHTS writes its screen output (default: stdout)")
+    args = ap.parse_args(argv)
+    return run_script(args.script, dict(args.var), args.screen)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""The liquid behind `fix ID group sphdem/coupling scene FILE out FILE`: built on MPI rank 0 when the fix
+is created, stepped by the fix every DEM step (sphdem.coupled_liquid), closed by the front end.
+
+The spheres arrive in ascending atom-ID order: for a mixer scene the IDs are the packing's order, so
+the species of /mixer/solid_species line up."""
+from __future__ import annotations
+
+import numpy as np
+
+from sphdem import scene as scene_mod
+from sphdem.coupled_liquid import CoupledLiquid, log
+from sphdem.mixer.geometry import MixerGeometry
+
+OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes)
+
+
+def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None) -> float:
+    """Largest sphere-sphere (and, in a mixer, sphere-floor and sphere-vessel) overlap [m]."""
+    from scipy.spatial import cKDTree
+    x, r = bodies[:, 0:3], bodies[:, 6]
+    depth = 0.0
+    pairs = cKDTree(x).query_pairs(2 * float(r.max()), output_type="ndarray")
+    if len(pairs):
+        d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+        depth = max(depth, float(np.max(r[pairs[:, 0]] + r[pairs[:, 1]] - d)))
+    if geo is not None:
+        depth = max(depth, float(np.max(r - (x[:, 2] - geo.floor_z))))
+        rho = np.hypot(x[:, 0] - geo.axis_center[0], x[:, 1] - geo.axis_center[1])
+        depth = max(depth, float(np.max(rho + r - geo.vessel_radius)))
+    return depth
+
+
+class LiquidOfFix:
+    """One fix's liquid; `exchange` is what the fix calls."""
+
+    def __init__(self, fix_id: str, args: list[str]):
+        if len(args) % 2:
+            raise ValueError(f"fix {fix_id} sphdem/coupling: arguments must be key value pairs, got {args}")
+        opts = dict(zip(args[0::2], args[1::2]))
+        unknown = set(opts) - {"scene", "out"}
+        if unknown or "scene" not in opts or "out" not in opts:
+            raise ValueError(f"fix {fix_id} sphdem/coupling: needs `scene FILE out FILE` (got {sorted(opts)})")
+        self.fix_id = fix_id
+        self.scene = scene_mod.load(opts["scene"])
+        self.out = opts["out"]
+        self.liquid = CoupledLiquid(self.scene, self.out, "liggghts")
+        self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
+        self.max_overlap = 0.0
+        self.next_overlap = 0.0
+        self.started = False
+
+    def exchange(self, bodies: np.ndarray, advance: bool, dt: float) -> np.ndarray:
+        if not self.started:
+            self.started = True
+            return self.liquid.start(bodies)
+        if not advance:  # a new `run` command: same state, same forces
+            return self.liquid.forces
+        forces = self.liquid.step(bodies, dt)
+        t = self.liquid.sim.time
+        if self.geo is not None and t >= self.next_overlap:
+            self.max_overlap = max(self.max_overlap, largest_overlap(self.liquid.bodies, self.geo))
+            self.next_overlap = t + OVERLAP_SAMPLE_INTERVAL
+        return forces
+
+
+LIQUIDS: dict[str, LiquidOfFix] = {}
+
+
+def factory(fix_id: str, args: list[str]):
+    if fix_id in LIQUIDS:
+        raise ValueError(f"fix {fix_id} sphdem/coupling: defined twice in one run")
+    liquid = LiquidOfFix(fix_id, args)
+    LIQUIDS[fix_id] = liquid
+    log(f"fix {fix_id} sphdem/coupling: liquid of {liquid.scene['name'] or 'scene'} -> {liquid.out}")
+    return liquid.exchange

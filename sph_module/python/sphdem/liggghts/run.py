@@ -1,0 +1,119 @@
+"""`--dem liggghts`: a scene run with LIGGGHTS as the DEM, in process, on 1 or more MPI ranks.
+
+The scene (overrides applied) is written next to the output as `<out>.scene.json`; a LIGGGHTS input script
+`<out>.in` is generated from it (sphdem.liggghts.script) and run by `python3 -m sphdem liggghts`, under
+`mpirun -np N` for N > 1 ranks. The script is an ordinary LIGGGHTS input script: edit it and run it again
+with the same command. LIGGGHTS' screen output goes to `<out>.liggghts.screen`.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sphdem import scene as scene_mod
+from sphdem.liggghts import script
+from sphdem.solids import sphere_list
+from sphdem.yade.launcher import mpi_env
+
+REPO = Path(__file__).resolve().parents[4]
+
+
+def log(msg: str) -> None:
+    print(f"[sphdem] {msg}", flush=True)
+
+
+def environment(ranks: int) -> dict:
+    """One OpenMP thread per rank when several ranks share the cores (a waiting rank polls); with one rank
+    the liquid takes the cores between DEM steps (the two never run at once in one process)."""
+    cores = os.cpu_count() or 2
+    threads = max(1, cores // ranks)
+    return mpi_env(extra={"OMP_NUM_THREADS": str(threads), "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+
+
+def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
+    cmd = [sys.executable, "-m", *argv]
+    if ranks > 1:
+        cmd = ["mpirun", "-np", str(ranks), "--bind-to", "none", *cmd]
+    log(" ".join(cmd))
+    try:
+        return subprocess.run(cmd, env=environment(ranks), cwd=REPO, timeout=timeout_s).returncode
+    except subprocess.TimeoutExpired:
+        print(f"[sphdem] LIGGGHTS run killed after {timeout_s} s", file=sys.stderr)
+        return 124
+
+
+def steps_for(t: float, dt: float) -> int:
+    return int(math.ceil(t / dt - 1e-9))
+
+
+def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
+    """The input text of a coupled run of `scene` (its file: scene_path) writing the liquid to `out`."""
+    script.check_supported(scene)
+    dt, m = scene["dem"]["dt"], scene["mixer"]
+    density = scene["solids"]["density"]
+    data = out.with_suffix(".data")
+    if m is not None:
+        bed = np.load(scene["solids"]["packing_file"])
+        centres, radii, types = bed["centres"], bed["radii"], bed["species"].astype(int) + 1
+        n_types, contact = 2, scene["dem"]["contact"]
+        lo, hi = scene["domain"]["lo"], scene["domain"]["hi"]
+        text = [script.header(lo, hi, n_types, 0.25 * 2 * float(radii.max()), data),
+                script.contact_lines(contact, n_types),
+                script.mixer_walls(m, out.with_suffix(".blades.stl"), moving=True),
+                script.motion_lines(scene["gravity"], dt)]
+    else:
+        centres, radii = sphere_list(scene)
+        if len(radii) == 0:
+            raise scene_mod.SceneError("the scene has no solids: nothing to couple")
+        types, n_types = np.ones(len(radii), int), 1
+        margin = 2 * float(radii.max())
+        lo = np.minimum(scene["domain"]["lo"], (centres - radii[:, None]).min(axis=0)) - margin
+        hi = np.maximum(scene["domain"]["hi"], (centres + radii[:, None]).max(axis=0)) + margin
+        # Shrink-wrapped with the domain as its minimum: a sphere that leaves the liquid is not lost.
+        text = [script.header(lo, hi, n_types, 0.5 * float(radii.max()), data).replace("boundary f f f", "boundary m m m"),
+                script.contact_lines(script.linear_contact_like_yade(radii), n_types)]
+        if not scene["solids"]["fixed"]:
+            text.append(script.motion_lines(scene["gravity"], dt))
+        else:
+            text.append(f"timestep {dt:.17g}")
+    script.write_data(data, centres, radii, types, density, lo, hi, n_types)
+    text.append(f"fix sphdem_liquid all sphdem/coupling scene {scene_path} out {out}")
+    text.append(f"thermo {max(1, steps_for(0.1, dt))}")
+    steps = steps_for(scene["time"]["end"], dt)
+    release = scene["solids"]["release_time"]
+    if m is None and release > 0 and not scene["solids"]["fixed"]:
+        held = min(steps, steps_for(release, dt))
+        text += ["fix sphdem_hold all setforce 0.0 0.0 0.0", f"run {held}", "unfix sphdem_hold"]
+        steps -= held
+    if steps > 0:
+        text.append(f"run {steps}")
+    return "\n".join(text) + "\n"
+
+
+def resolved_scene_file(scene_path: Path, sets: dict, out: Path) -> Path:
+    raw = json.loads(Path(scene_path).read_text())
+    for dotted, value in sets.items():
+        scene_mod.set_dotted(raw, dotted, value)
+    path = out.with_suffix(".scene.json")
+    path.write_text(json.dumps(raw, indent=1))
+    return path
+
+
+def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout_s: float | None = None) -> int:
+    """Generates and runs the coupled script; returns the exit code (0 completed, 2 error, 3 unstable)."""
+    out = Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    resolved = resolved_scene_file(Path(scene_path).resolve(), sets, out)
+    scene = scene_mod.load(resolved)
+    if scene["dem"]["dt"] is None:
+        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    input_path = out.with_suffix(".in")
+    input_path.write_text(coupled_script(scene, resolved, out))
+    return launch(["sphdem", "liggghts", str(input_path), "--screen", str(out.with_suffix(".liggghts.screen"))],
+                  ranks, timeout_s)
