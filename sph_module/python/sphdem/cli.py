@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -48,6 +49,11 @@ def add_backend_options(parser) -> None:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["liggghts"]:  # its own arguments, like the stock LIGGGHTS binary
+        if "OMP_WAIT_POLICY" not in os.environ:
+            # OpenMP reads it when it loads (already done): without PASSIVE, threads that spin while LIGGGHTS
+            # steps made a tiny mixer 40x slower on a busy 2-core machine. Start again with it set.
+            os.execve(sys.executable, [sys.executable, "-m", "sphdem", *argv],
+                      {**os.environ, "OMP_WAIT_POLICY": "PASSIVE"})
         from sphdem.liggghts.frontend import main as liggghts_main
         return liggghts_main(argv[1:])
     ap = argparse.ArgumentParser(prog="sphdem", description=__doc__)

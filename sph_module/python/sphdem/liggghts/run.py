@@ -18,6 +18,7 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.liggghts import script
+from sphdem.mixer.geometry import MixerGeometry
 from sphdem.solids import sphere_list
 from sphdem.yade.launcher import mpi_env
 
@@ -65,7 +66,7 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
         lo, hi = scene["domain"]["lo"], scene["domain"]["hi"]
         text = [script.header(lo, hi, n_types, 0.25 * 2 * float(radii.max()), data),
                 script.contact_lines(contact, n_types),
-                script.mixer_walls(m, out.with_suffix(".blades.stl"), moving=True),
+                script.mixer_walls(m, out.with_suffix(".blades.stl"), moving=True, dt=dt),
                 script.motion_lines(scene["gravity"], dt)]
     else:
         centres, radii = sphere_list(scene)
@@ -92,8 +93,42 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
         text += ["fix sphdem_hold all setforce 0.0 0.0 0.0", f"run {held}", "unfix sphdem_hold"]
         steps -= held
     if steps > 0:
+        if m is not None:  # the blades' final pose, to check that LIGGGHTS turned them by the schedule
+            text.append(f"dump sphdem_blade_pose all mesh/stl {steps} {blade_dump_pattern(out)} sphdem_blades")
         text.append(f"run {steps}")
     return "\n".join(text) + "\n"
+
+
+def blade_dump_pattern(out: Path) -> str:
+    return str(out.with_suffix("")) + ".blades.*.stl"
+
+
+def blade_angle_error(stl: Path, scene: dict, t: float) -> float:
+    """Largest distance of a dumped blade vertex from the schedule's blades at time t, over the tip radius
+    [rad] (the dump carries 6 digits: about 1e-5 rad resolution)."""
+    from sphdem.mixer.schedule import BladeSchedule
+    geo = MixerGeometry.from_scene(scene["mixer"])
+    expected = geo.blade_corners(BladeSchedule.from_scene(scene["mixer"]).angle(t)).reshape(-1, 3)
+    dumped = np.array([[float(v) for v in line.split()[1:4]] for line in stl.read_text().splitlines()
+                       if line.strip().startswith("vertex")])
+    gaps = np.linalg.norm(dumped[:, None, :] - expected[None, :, :], axis=2).min(axis=1)
+    return float(gaps.max() / geo.tip_radius)
+
+
+def add_blade_check(out: Path, scene: dict) -> None:
+    """Blade angle error into the run's dem_statistics; the dumped meshes are removed."""
+    import h5py
+    dumps = sorted(out.parent.glob(Path(blade_dump_pattern(out)).name), key=lambda p: int(p.suffixes[-2][1:]))
+    if not out.exists() or not dumps:
+        return
+    with h5py.File(out, "a") as f:
+        stats = json.loads(f.attrs.get("dem_statistics", "{}"))
+        t = float(f["mixer/time"][-1]) if "mixer" in f and f["mixer/time"].shape[0] else None
+        if t is not None and f.attrs.get("status") == "completed":
+            stats["blade_angle_error_rad"] = blade_angle_error(dumps[-1], scene, t)
+            f.attrs["dem_statistics"] = json.dumps(stats)
+    for d in dumps:
+        d.unlink()
 
 
 def resolved_scene_file(scene_path: Path, sets: dict, out: Path) -> Path:
@@ -115,5 +150,8 @@ def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
     input_path = out.with_suffix(".in")
     input_path.write_text(coupled_script(scene, resolved, out))
-    return launch(["sphdem", "liggghts", str(input_path), "--screen", str(out.with_suffix(".liggghts.screen"))],
-                  ranks, timeout_s)
+    rc = launch(["sphdem", "liggghts", str(input_path), "--screen", str(out.with_suffix(".liggghts.screen"))],
+                ranks, timeout_s)
+    if scene["mixer"] is not None:
+        add_blade_check(out, scene)
+    return rc

@@ -102,19 +102,26 @@ def blade_stl(geo: MixerGeometry, theta: float) -> str:
     return "\n".join(out) + "\n"
 
 
-def omega_expression(m: dict) -> str:
+def omega_expression(m: dict, dt: float) -> str:
     """omega(t) [rad/s] of sphdem.mixer.schedule.BladeSchedule as a LIGGGHTS equal-style formula, taken
-    at the middle of the step (time + dt/2), as the YADE scene does, so the angle turned is the
-    schedule's integral."""
-    s = f"(time+0.5*dt-{m['start_time']:.17g})"
-    ramp = f"min(max({s}/{m['ramp_time']:.17g},0),1)" if m["ramp_time"] > 0 else f"({s}>0)"
+    at the middle of the step, as the YADE scene does, so the angle turned is the schedule's integral.
+    move/mesh evaluates it with `time` already at the end of the step, so the middle is time - dt/2
+    (measured: with time + dt/2 the blades led the schedule by omega dt = 4.7e-4 rad; with time - dt/2
+    they match it to the 6-digit dump, 6e-6 rad). LIGGGHTS 3.8 formulas have no scalar min/max: the
+    ramp's clamp of x to [0, 1] is (|x| - |x - 1| + 1) / 2."""
+    t = f"(time-{0.5 * dt:.17g})"
+    if m["ramp_time"] > 0:
+        x = f"(({t}-{m['start_time']:.17g})/{m['ramp_time']:.17g})"
+        ramp = f"0.5*(abs({x})-abs({x}-1)+1)"
+    else:
+        ramp = f"({t}>{m['start_time']:.17g})"
     expr = f"{m['omega']:.17g}*{ramp}"
     if m["stop_time"] is not None:
-        expr += f"*((time+0.5*dt)<{m['stop_time']:.17g})"
-    return expr
+        expr += f"*({t}<{m['stop_time']:.17g})"
+    return f'"{expr}"'
 
 
-def mixer_walls(m: dict, stl_path: Path, moving: bool) -> str:
+def mixer_walls(m: dict, stl_path: Path, moving: bool, dt: float = 0.0) -> str:
     """Floor, lid and vessel as primitives; the blades as a mesh, turning when `moving`."""
     geo = MixerGeometry.from_scene(m)
     stl_path.write_text(blade_stl(geo, math.radians(m["initial_angle_deg"])))
@@ -129,7 +136,7 @@ def mixer_walls(m: dict, stl_path: Path, moving: bool) -> str:
         f"fix sphdem_blade_wall all wall/gran {WALL_MODEL} mesh n_meshes 1 meshes sphdem_blades {WALL_SETTINGS}",
     ]
     if moving:
-        lines += [f"variable sphdem_omega equal {omega_expression(m)}",
+        lines += [f"variable sphdem_omega equal {omega_expression(m, dt)}",
                   f"fix sphdem_turn all move/mesh mesh sphdem_blades rotate/variable origin {cx:.17g} {cy:.17g} "
                   f"{z0:.17g} axis 0 0 1 omega v_sphdem_omega"]
     return "\n".join(lines)

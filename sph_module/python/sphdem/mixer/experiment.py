@@ -35,9 +35,11 @@ def log(msg: str) -> None:
     print(f"[sphdem-mixer] {msg}", flush=True)
 
 
-def fill_key(scene: dict) -> str:
+def fill_key(scene: dict, dem: str = "yade") -> str:
     m, c = scene["mixer"], scene["dem"]["contact"]
     data = {k: m[k] for k in FILL_KEYS}
+    if dem != "yade":  # each backend settles its own bed (YADE's keys stay as they were: cached beds hold)
+        data["backend"] = dem
     data |= {"density": scene["solids"]["density"], "gravity": scene["gravity"], "dt": scene["dem"]["dt"],
              "contact": {k: c[k] for k in ("normal_stiffness", "normal_damping", "tangential_stiffness",
                                            "tangential_damping", "friction")}}
@@ -73,11 +75,24 @@ def record_dem_statistics(out: Path) -> dict:
     return stats
 
 
+def run_fill_liggghts(resolved_scene: Path, packing: Path, key: str, ranks: int) -> None:
+    from sphdem.liggghts.run import launch
+    if launch(["sphdem.liggghts.fill", str(resolved_scene), "--out", str(packing)], ranks, None) != 0 \
+            or not packing.exists():
+        raise RuntimeError("the LIGGGHTS fill failed; see its [mixer-fill] lines above")
+    with np.load(packing) as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(packing, **arrays, fill_key=key)
+
+
 def time_split(out: Path, stats: dict) -> str:
     """Where the wall time went: DEM engines, FoamCoupling (the exchange, as seen by YADE), the fluid."""
     with h5py.File(out, "r") as f:
         wall = float(f.attrs.get("wall_time_s", float("nan")))
         stages = ast.literal_eval(str(f.attrs.get("stage_seconds", "{}")))  # written as a dict's repr
+    if stats.get("backend") == "liggghts":
+        return (f"wall {wall:.0f} s on {stats['ranks']} rank(s): DEM {stats['dem_seconds']:.0f} s, liquid + coupling "
+                f"physics {stats['liquid_seconds']:.0f} s, gather/scatter {stats['exchange_seconds']:.1f} s")
     eng = stats.get("engine_seconds", {})
     # FoamCoupling's time on the YADE side is the exchange plus the wait for the fluid's step.
     exchange_and_fluid = sum(v for k, v in eng.items() if "Foam" in k or k == "fc")
@@ -99,47 +114,67 @@ def resolved_scene(scene_path: Path, sets: dict, packing: Path, resolved_path: P
     return scene_mod.validate(expand(raw))  # every check, before anything starts
 
 
-def prepare_packing(scene_path: Path, sets: dict, packing: Path) -> None:
-    """Makes the settled bed at `packing` unless it exists for the same fill parameters."""
+def prepare_packing(scene_path: Path, sets: dict, packing: Path, dem: str = "yade", ranks: int = 1) -> None:
+    """Makes the settled bed at `packing` (with the `dem` backend) unless it exists for the same fill
+    parameters."""
     packing = Path(packing).resolve()
     packing.parent.mkdir(parents=True, exist_ok=True)
     resolved_path = packing.with_suffix(".fill.scene.json")
     scene = resolved_scene(scene_path, sets, packing, resolved_path)
-    key = fill_key(scene)
+    key = fill_key(scene, dem)
     if packing_is_current(packing, key):
         log(f"reusing the settled bed {packing}")
     elif packing.exists() and scene["mixer"]["refill"] == "never":
         log(f"using the settled bed {packing} as it is (mixer.refill = 'never'; it was filled with other "
             "parameters)")
+    elif dem == "liggghts":
+        run_fill_liggghts(resolved_path, packing, key, ranks)
     else:
         run_fill(resolved_path, packing, key, scene["dem"]["threads"])
     resolved_path.unlink(missing_ok=True)
 
 
+def dem_statistics(out: Path) -> dict:
+    """The DEM side's statistics: YADE writes them beside the HDF5 file, LIGGGHTS' front end into it."""
+    stats = record_dem_statistics(out)
+    if not stats and out.exists():
+        with h5py.File(out, "r") as f:
+            stats = json.loads(f.attrs.get("dem_statistics", "{}"))
+    return stats
+
+
 def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
-              plots: bool = True) -> int:
+              plots: bool = True, dem: str = "yade", ranks: int = 1) -> int:
     from sphdem.coupled_run import run_coupled_scene
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     overrides = overrides_from(sets)
-    packing = Path(overrides.get("mixer.packing_file") or out.with_suffix(".packing.npz")).resolve()
+    default_packing = out.with_suffix(".packing.npz" if dem == "yade" else f".{dem}.packing.npz")
+    packing = Path(overrides.get("mixer.packing_file") or default_packing).resolve()
     resolved_path = out.with_suffix(".scene.json")
     scene = resolved_scene(scene_path, overrides, packing, resolved_path)
     for note in scene["dem"]["contact"]["notes"]:
         log(note)
-    prepare_packing(scene_path, overrides, packing)
+    prepare_packing(scene_path, overrides, packing, dem, ranks)
     scene = scene_mod.load(resolved_path)
     m = scene["mixer"]
     log(f"{m['solid_count']} solids (d = {m['solid_diameter']} m), {m['liquid_count']} liquid particles "
         f"(liquid content {m['liquid_content']:.3g}), bed top {m['bed_top']:.3f} m; blades from t = "
         f"{m['start_time']} s to {m['omega']} rad/s over {m['ramp_time']} s; end {scene['time']['end']} s")
     start = time.perf_counter()
-    rc = run_coupled_scene(resolved_path, out, [], timeout_s)
-    stats = record_dem_statistics(out)
+    if dem == "liggghts":
+        from sphdem.liggghts.run import run_coupled
+        rc = run_coupled(resolved_path, out, {}, ranks, timeout_s)
+    else:
+        rc = run_coupled_scene(resolved_path, out, [], timeout_s)
+    stats = dem_statistics(out)
     if not out.exists():
         return rc or 1
     log(f"coupled run exit {rc} after {time.perf_counter() - start:.0f} s; " + time_split(out, stats))
-    if stats:
+    if stats.get("backend") == "liggghts":
+        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d (sampled every 0.05 s); "
+            f"LIGGGHTS blade angle vs the liquid's schedule {stats.get('blade_angle_error_rad', float('nan')):.1e} rad")
+    elif stats:
         log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d; YADE blade angle vs the "
             f"liquid's schedule {stats['blade_angle_error_rad']:.1e} rad")
     with h5py.File(out, "r") as f:
