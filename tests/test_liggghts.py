@@ -1,0 +1,154 @@
+"""LIGGGHTS as the second DEM backend (in process, `fix sphdem/coupling`): errors reach the user, the
+contact law is the paper's linear spring-dashpot, the settling sphere agrees with YADE and with 2 ranks,
+and the tiny mixer runs from the same scene description as under YADE."""
+import json
+import math
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import REPO
+from sphdem import verification
+from sphdem.analysis import settling
+from sphdem.coupled_run import run_coupled_scene
+from sphdem.liggghts.run import environment, run_coupled
+from sphdem.mixer.experiment import run_mixer
+
+SETTLING = REPO / "studies" / "settling_sphere" / "scene.json"
+MIXER = REPO / "studies" / "mixer" / "scene.json"
+TINY = ["mixer.vessel_diameter=0.2", "mixer.vessel_height=0.2", "mixer.blade_length=0.096",
+        "mixer.blade_height=0.0225", "mixer.solid_count=250", "mixer.start_time=0.05", "mixer.ramp_time=0.1",
+        "mixer.rve_size=[0.06,0.06,0.06]", "mixer.record_interval=0.025", "time.end=0.3"]
+
+
+def frontend(tmp_path, text, *extra):
+    script = tmp_path / "case.in"
+    script.write_text(text)
+    return subprocess.run([sys.executable, "-m", "sphdem", "liggghts", str(script), *extra], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120, env=environment(1))
+
+
+def test_liggghts_error_is_a_message_and_exit_2(tmp_path):
+    # Stock LIGGGHTS would exit(1) from inside the library, and with -screen to a file say nothing.
+    r = frontend(tmp_path, "units si\natom_style granular\nregion b block 0 1 0 1 0 1 units box\ncreate_box 1 b\n"
+                 "fix bad all nosuchstyle\n", "--screen",
+                 str(tmp_path / "screen"))
+    assert r.returncode == 2, r.stderr
+    assert 'Invalid fix style: "nosuchstyle"' in r.stderr
+
+
+def test_coupling_fix_with_a_bad_scene_stops_with_the_scene_error(tmp_path):
+    text = ("units si\natom_style granular\nregion b block 0 1 0 1 0 1 units box\ncreate_box 1 b\n"
+            f"fix liquid all sphdem/coupling scene {tmp_path / 'missing.json'} out {tmp_path / 'o.h5'}\n")
+    r = frontend(tmp_path, text, "--screen", str(tmp_path / "screen"))
+    assert r.returncode == 2 and "missing.json" in r.stderr, r.stderr
+
+
+RESTITUTION_PROBE = """
+import json, sys
+import numpy as np
+from sphdem.liggghts import instance, script
+contact = json.loads(sys.argv[1]); d, rho, dt = 0.02, 1000.0, float(sys.argv[2])
+lmp = instance.open_instance(sys.argv[3])
+instance.commands(lmp, "\\n".join([script.header([-0.1, -0.1, 0], [0.1, 0.1, 0.3], 1, 0.2 * d),
+    script.contact_lines(contact, 1),
+    f"fix floor all wall/gran {script.WALL_MODEL} primitive type 1 zplane 0.0 {script.WALL_SETTINGS}",
+    f"create_atoms 1 single 0 0 {0.5 * d + 1e-3} units box", f"set group all density {rho} diameter {d}",
+    script.motion_lines([0, 0, 0], dt), "velocity all set 0 0 -1.0 units box"]))
+lmp.command("run 300")
+print(json.dumps({"vz": float(lmp.gather_atoms()[0, 6])}))
+"""
+
+
+def test_liggghts_contact_is_the_linear_spring_dashpot(tmp_path):
+    # A sphere hits the floor at 1 m/s without gravity: a linear spring-dashpot (k_n, c_n; eqs 9-11) returns
+    # it at e = exp(-pi zeta / sqrt(1 - zeta^2)), zeta = c_n / (2 sqrt(k_n m)), with the sphere's own mass on a
+    # wall. 2 %: dt = t_c / 10 resolves the contact with 10 steps (measured 0.8 % off).
+    from sphdem import scene as scene_mod
+    from sphdem.mixer.scene_section import expand
+    scene = scene_mod.validate(expand(json.loads(MIXER.read_text())))
+    c, dt = scene["dem"]["contact"], scene["dem"]["dt"]
+    probe = tmp_path / "probe.py"
+    probe.write_text(RESTITUTION_PROBE)
+    r = subprocess.run([sys.executable, str(probe), json.dumps(c), str(dt), str(tmp_path / "screen")],
+                       capture_output=True, text=True, timeout=120, env=environment(1))
+    assert r.returncode == 0, r.stderr
+    e = json.loads(r.stdout.strip().splitlines()[-1])["vz"]
+    m = 1000.0 * math.pi * 0.02 ** 3 / 6
+    zeta = c["normal_damping"] / (2 * math.sqrt(c["normal_stiffness"] * m))
+    assert e == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)), rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def settling_runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("settle")
+    runs = {"yade": d / "yade.h5", "liggghts": d / "lig.h5", "liggghts_2": d / "lig2.h5"}
+    assert run_coupled_scene(SETTLING, runs["yade"], [], timeout_s=300) == 0
+    assert run_coupled(SETTLING, runs["liggghts"], {}, 1, timeout_s=300) == 0
+    assert run_coupled(SETTLING, runs["liggghts_2"], {}, 2, timeout_s=300) == 0
+    return runs
+
+
+def test_settling_sphere_under_liggghts_matches_yade(settling_runs):
+    # Same liquid, same exchange, another integrator (LIGGGHTS velocity Verlet, YADE leapfrog): the
+    # terminal velocity agrees to 0.1 % (measured 6e-5) and meets the calibration's 3 % (tests/test_coupled_yade.py).
+    scene = verification.load("settling_sphere", {})
+    lig = settling.report(settling_runs["liggghts"], scene)
+    yade = settling.report(settling_runs["yade"], scene)
+    assert lig["terminal_velocity"] == pytest.approx(yade["terminal_velocity"], rel=1e-3)
+    assert abs(lig["relative_error"]) < 0.03
+    with h5py.File(settling_runs["liggghts"], "r") as f:
+        assert f.attrs["dem_backend"] == "liggghts" and f.attrs["status"] == "completed"
+
+
+def test_settling_sphere_two_ranks_match_one(settling_runs):
+    # The liquid sees the spheres in atom-ID order whatever the rank count; one sphere has no contact
+    # sums to reorder, so only the liquid's thread count differs (1 vs 2 OpenMP threads): round-off.
+    with h5py.File(settling_runs["liggghts"], "r") as a, h5py.File(settling_runs["liggghts_2"], "r") as b:
+        va, vb = a["coupled/sphere_velocity"][:], b["coupled/sphere_velocity"][:]
+    assert va.shape == vb.shape and np.max(np.abs(va - vb)) < 1e-12
+
+
+@pytest.fixture(scope="module")
+def tiny_mixers(tmp_path_factory):
+    d = tmp_path_factory.mktemp("lmixer")
+    bed = [f"mixer.packing_file={d / 'bed.npz'}"]
+    out = d / "tiny.h5"
+    assert run_mixer(MIXER, out, TINY + bed, timeout_s=600, plots=False, dem="liggghts") == 0
+    short = TINY[:-1] + ["time.end=0.06", "mixer.record_interval=0.01"] + bed
+    one, two = d / "one.h5", d / "two.h5"
+    assert run_mixer(MIXER, one, short, timeout_s=600, plots=False, dem="liggghts", ranks=1) == 0
+    assert run_mixer(MIXER, two, short, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
+    return out, one, two
+
+
+def test_tiny_mixer_under_liggghts_follows_the_scene(tiny_mixers):
+    out = tiny_mixers[0]
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "completed" and f.attrs["dem_backend"] == "liggghts"
+        g = f["mixer"]
+        assert g["solid_position"].shape[1] == 250 and set(np.unique(g["solid_species"][:])) == {0, 1}
+        assert g["time"][-1] == pytest.approx(0.3, abs=1e-3) and np.all(np.isfinite(g["mixing_index"][:]))
+        stats = json.loads(f.attrs["dem_statistics"])
+    # The blades LIGGGHTS turned are where the liquid's schedule put its walls: the mesh dump carries 6
+    # digits (1e-5 rad); a step of lag would show as omega dt = 4.6e-4 rad.
+    assert stats["blade_angle_error_rad"] < 5e-5
+    # The overlap rule (1 % of d at the blade tip speed) holds in LIGGGHTS' contacts too (measured 0.4 %).
+    assert stats["max_overlap_fraction"] < 0.015
+    script = out.with_suffix(".in").read_text()
+    assert "sphdem/coupling scene" in script and "hooke/stiffness" in script and "zcylinder" in script
+
+
+def test_tiny_mixer_two_ranks_match_one_before_round_off_grows(tiny_mixers):
+    # Over the first 0.06 s (the blades start at 0.05 s) the bed's contact sums differ between 1 and 2 ranks
+    # only in round-off; it grows chaotically in a sheared granular bed (measured: 0 until 0.075 s, 2e-6 m at
+    # 0.1 s, centimetres by 0.3 s), so agreement later is statistical (docs/liggghts.md).
+    _, one, two = tiny_mixers
+    with h5py.File(one, "r") as a, h5py.File(two, "r") as b:
+        pa, pb = a["mixer/solid_position"][:], b["mixer/solid_position"][:]
+        d = a["mixer"].attrs["solid_diameter"]
+    assert pa.shape == pb.shape
+    assert np.max(np.abs(pa - pb)) < 1e-6 * d
