@@ -14,7 +14,9 @@
 // Error's members must be exported, or the library's calls would not find ours: the Python module is built
 // with -fvisibility=hidden, and a class takes its visibility where it is declared.
 #pragma GCC visibility push(default)
+#include "compute.h"
 #include "error.h"
+#include "fix.h"
 #pragma GCC visibility pop
 #include "style_registry.hpp"
 
@@ -55,5 +57,15 @@ void Error::all(const char* file, int line, const char* str) { raise_all(file, l
 void Error::one(const char* file, int line, const char* str) { raise_one(file, line, str); }
 void Error::universe_all(const char* file, int line, const char* str) { raise_all(file, line, str); }
 void Error::universe_one(const char* file, int line, const char* str) { raise_one(file, line, str); }
+// The library calls all() from these within its own file, which the linker may bind directly.
+void Error::fix_error(const char* file, int line, Fix* fix, const char* str) {
+  raise_all(file, line, (std::string("fix ") + fix->style + " (id " + fix->id + "): " + str).c_str());
+}
+void Error::fix_error(const char* file, int line, Fix* fix, const char* prefix, const char* str) {
+  raise_all(file, line, (std::string("fix ") + fix->style + " (id " + fix->id + "): " + prefix + str).c_str());
+}
+void Error::compute_error(const char* file, int line, Compute* compute, const char* str) {
+  raise_all(file, line, (std::string("compute ") + compute->style + " (id " + compute->id + "): " + str).c_str());
+}
 
 }  // namespace LAMMPS_NS

@@ -93,14 +93,17 @@ void FixSphdemCoupling::exchange(bool advance) {
   double** x = atom->x;
   double** v = atom->v;
   const double* radius = atom->radius;
-  packed_.clear();
-  std::vector<int> local;  // owned atoms of the group, in packing order
-  local.reserve(nlocal);
-  for (int i = 0; i < nlocal; ++i) {
-    if (!(mask[i] & groupbit)) continue;
-    local.push_back(i);
-    packed_.insert(packed_.end(), {double(tag[i]), x[i][0], x[i][1], x[i][2], v[i][0], v[i][1], v[i][2],
-                                   radius[i]});
+  local_.clear();
+  for (int i = 0; i < nlocal; ++i)
+    if (mask[i] & groupbit) local_.push_back(i);
+  packed_.resize(local_.size() * kPacked);
+  for (std::size_t j = 0; j < local_.size(); ++j) {
+    const int i = local_[j];
+    double* p = &packed_[j * kPacked];
+    p[0] = double(tag[i]);
+    p[1] = x[i][0], p[2] = x[i][1], p[3] = x[i][2];
+    p[4] = v[i][0], p[5] = v[i][1], p[6] = v[i][2];
+    p[7] = radius[i];
   }
   const int mine = int(packed_.size());
   counts_.assign(ranks_, 0);
@@ -121,10 +124,17 @@ void FixSphdemCoupling::exchange(bool advance) {
   const auto t_liquid = std::chrono::steady_clock::now();
   if (rank_ == 0) {
     const int n = total / kPacked;
-    order_.resize(n);
-    std::iota(order_.begin(), order_.end(), 0);
-    std::sort(order_.begin(), order_.end(),
-              [&](int a, int b) { return gathered_[a * kPacked] < gathered_[b * kPacked]; });
+    // Atoms change places only when LIGGGHTS re-sorts or migrates them: keep the order while the
+    // gathered tag sequence is the same as last step's.
+    bool same = int(gathered_tags_.size()) == n;
+    for (int k = 0; same && k < n; ++k) same = gathered_tags_[k] == gathered_[k * kPacked];
+    if (!same) {
+      gathered_tags_.resize(n);
+      for (int k = 0; k < n; ++k) gathered_tags_[k] = gathered_[k * kPacked];
+      order_.resize(n);
+      std::iota(order_.begin(), order_.end(), 0);
+      std::sort(order_.begin(), order_.end(), [&](int a, int b) { return gathered_tags_[a] < gathered_tags_[b]; });
+    }
     bodies_.resize(std::size_t(n) * kBody);
     for (int k = 0; k < n; ++k)
       std::copy_n(&gathered_[order_[k] * kPacked + 1], kBody, &bodies_[std::size_t(k) * kBody]);
@@ -154,12 +164,12 @@ void FixSphdemCoupling::exchange(bool advance) {
     if (rank_ == 0) std::rethrow_exception(failure);
     throw std::runtime_error("the liquid on rank 0 stopped (its message is on rank 0's output)");
   }
-  local_forces_.resize(local.size() * 3);
+  local_forces_.resize(local_.size() * 3);
   MPI_Scatterv(gathered_forces_.data(), force_counts_.data(), force_displs_.data(), MPI_DOUBLE,
                local_forces_.data(), int(local_forces_.size()), MPI_DOUBLE, 0, world);
   double** f = atom->f;
-  for (std::size_t j = 0; j < local.size(); ++j)
-    for (int c = 0; c < 3; ++c) f[local[j]][c] += local_forces_[j * 3 + c];
+  for (std::size_t j = 0; j < local_.size(); ++j)
+    for (int c = 0; c < 3; ++c) f[local_[j]][c] += local_forces_[j * 3 + c];
   if (advance) ++timing.steps;
   timing.liquid_s += liquid_s;
   timing.wait_s += wait_s;

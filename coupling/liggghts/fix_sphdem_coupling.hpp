@@ -60,7 +60,9 @@ class FixSphdemCoupling : public LAMMPS_NS::Fix {
   std::string fix_id_;
   Exchange liquid_;             // rank 0 only
   int rank_ = 0, ranks_ = 1;
-  std::vector<double> packed_;  // owned group atoms: tag x y z vx vy vz r
+  std::vector<int> local_;      // owned atoms of the group, in packing order
+  std::vector<double> packed_;  // their tag x y z vx vy vz r
+  std::vector<double> gathered_tags_;  // rank 0: tags in gathered order at the last sort
   std::vector<double> gathered_, bodies_, sorted_forces_, gathered_forces_, local_forces_;
   std::vector<int> counts_, displs_, force_counts_, force_displs_, order_;
 };

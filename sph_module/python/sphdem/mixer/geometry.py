@@ -53,20 +53,24 @@ class MixerGeometry:
         return self.floor_z + self.blade_clearance + self.blade_height * math.sin(self.rake_angle)
 
     def blade_frames(self, theta: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Per blade: (centre [m], axes 3x3 with columns e_r, chord, face normal, half extents [m])."""
+        """Per blade: (centre [m], axes 3x3 with columns e_r, chord, face normal, half extents [m]).
+        Written out in scalars: the liquid moves its blade walls with this every step."""
+        cr, sr = math.cos(self.rake_angle), math.sin(self.rake_angle)
+        half = np.array([0.5 * self.blade_length, 0.5 * self.blade_height, 0.5 * self.blade_thickness])
+        ax, ay, az = self.axis_point
+        r_mid = self.hub_radius + 0.5 * self.blade_length
         frames = []
         for k in range(self.blade_count):
             phi = theta + 2 * math.pi * k / self.blade_count
-            e_r = np.array([math.cos(phi), math.sin(phi), 0.0])
-            e_t = np.array([-math.sin(phi), math.cos(phi), 0.0])
-            chord = math.cos(self.rake_angle) * e_t + math.sin(self.rake_angle) * np.array([0.0, 0.0, 1.0])
-            normal = np.cross(e_r, chord)
-            bottom_mid = self.axis_point + np.array([0.0, 0.0, self.blade_clearance]) \
-                + (self.hub_radius + 0.5 * self.blade_length) * e_r
-            centre = bottom_mid + 0.5 * self.blade_height * chord
-            axes = np.column_stack([e_r, chord, normal])
-            half = np.array([0.5 * self.blade_length, 0.5 * self.blade_height, 0.5 * self.blade_thickness])
-            frames.append((centre, axes, half))
+            c, s = math.cos(phi), math.sin(phi)
+            # e_r = (c, s, 0), e_t = (-s, c, 0), chord = cos(rake) e_t + sin(rake) e_z, normal = e_r x chord
+            chord = (-cr * s, cr * c, sr)
+            normal = (s * sr, -c * sr, cr)
+            h = 0.5 * self.blade_height
+            centre = np.array([ax + r_mid * c + h * chord[0], ay + r_mid * s + h * chord[1],
+                               az + self.blade_clearance + h * chord[2]])
+            axes = np.array([[c, chord[0], normal[0]], [s, chord[1], normal[1]], [0.0, chord[2], normal[2]]])
+            frames.append((centre, axes, half.copy()))
         return frames
 
     def blade_corners(self, theta: float) -> np.ndarray:

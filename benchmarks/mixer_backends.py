@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""Benchmark: the coupled mixer's step time and its split (DEM, liquid + coupling physics, exchange) with
+YADE (FoamCoupling, 1 and 2 threads) and LIGGGHTS (in process, 1 and 2 MPI ranks), at about 5k and 20k
+solids of 10 mm (the paper's geometry, Table 3; the liquid content of Table 4), in the same run.
+
+Both backends start from the same settled bed (filled once by LIGGGHTS and cached in
+benchmarks/results/beds/), with the blades at full speed from t = 0 (a 5 ms ramp), for a fixed stretch of
+simulated time. Per case: ms per coupled step and the split as each backend measures it:
+  YADE      DEM = YADE's engines without FoamCoupling; liquid = the fluid program's stages; exchange =
+            FoamCoupling's time minus the liquid's (the MPI exchange and the waits)
+  LIGGGHTS  DEM = the run minus our fix; liquid = inside the liquid callback; exchange = the fix's gather,
+            sort and scatter
+and, from the fastest LIGGGHTS case at ~20k, the wall time the paper-size run (20.2 s) would take
+(target: 45 min), and for YADE the overhead (liquid + exchange) / DEM (target: <= 30 %).
+
+    /usr/bin/python3 benchmarks/mixer_backends.py             # both sizes (~25 min with the 20k fill)
+    /usr/bin/python3 benchmarks/mixer_backends.py --quick     # ~5k only, 0.01 s per case
+Output: benchmarks/results/mixer_backends.json and .png
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import h5py
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(REPO / "sph_module" / "python"))
+
+from sphdem.mixer.experiment import prepare_packing, run_mixer  # noqa: E402
+
+SCENE = REPO / "studies" / "mixer" / "scene_paper.json"
+PAPER_END = 20.2  # [s], Table 4's simulated time (scene_paper.json)
+
+
+def bed_for(count: int, beds: Path) -> Path:
+    packing = beds / f"bed_{count}.npz"
+    prepare_packing(SCENE, {"mixer.solid_count": count}, packing, dem="liggghts", ranks=2)
+    return packing
+
+
+def split(out: Path, dem: str) -> dict:
+    with h5py.File(out, "r") as f:
+        stats = json.loads(f.attrs.get("dem_statistics", "{}"))
+        stages = ast.literal_eval(str(f.attrs.get("stage_seconds", "{}")))
+        liquid_steps = int(f.attrs.get("steps", 0))
+        wall = float(f.attrs.get("wall_time_s", float("nan")))
+    if dem == "liggghts":
+        steps = stats["steps"]
+        return {"steps": steps, "ms_per_step": 1e3 * stats["wall_seconds"] / steps,
+                "dem_ms": 1e3 * stats["dem_seconds"] / steps, "liquid_ms": 1e3 * stats["liquid_seconds"] / steps,
+                "exchange_ms": 1e3 * stats["exchange_seconds"] / steps}
+    steps = stats["steps"]
+    eng = stats["engine_seconds"]
+    foam = sum(v for k, v in eng.items() if "Foam" in k or k == "fc")
+    liquid = sum(stages.values())
+    return {"steps": steps, "ms_per_step": 1e3 * stats["wall_seconds"] / steps,
+            "dem_ms": 1e3 * (sum(eng.values()) - foam) / steps, "liquid_ms": 1e3 * liquid / steps,
+            "exchange_ms": 1e3 * max(0.0, foam - liquid) / steps, "liquid_steps": liquid_steps,
+            "fluid_wall_s": wall}
+
+
+def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, work: Path) -> dict:
+    out = work / f"{dem}_{parallel}_{count}.h5"
+    sets = [f"mixer.solid_count={count}", f"mixer.packing_file={bed}", "mixer.refill=never", "mixer.start_time=0",
+            "mixer.ramp_time=0.005", f"time.end={sim_time}", "mixer.record_interval=1.0",
+            "output.progress_interval=30"]
+    if dem == "yade":
+        sets.append(f"dem.threads={parallel}")
+    start = time.perf_counter()
+    rc = run_mixer(SCENE, out, sets, timeout_s=3600, plots=False, dem=dem, ranks=parallel if dem == "liggghts" else 1)
+    row = {"backend": dem, "parallel": parallel, "parallel_kind": "MPI ranks" if dem == "liggghts" else "threads",
+           "solids": count, "simulated_s": sim_time, "exit": rc, "total_wall_s": time.perf_counter() - start}
+    if rc == 0:
+        row |= split(out, dem)
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def plot(rows: list[dict], png: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ok = [r for r in rows if r.get("exit") == 0]
+    labels = [f"{r['backend']}\n{r['parallel']} {'rk' if r['backend'] == 'liggghts' else 'th'}\n{r['solids']}" for r in ok]
+    fig, ax = plt.subplots(figsize=(1.2 * len(ok) + 2, 4))
+    bottom = [0.0] * len(ok)
+    for key, colour in (("dem_ms", "tab:grey"), ("liquid_ms", "tab:blue"), ("exchange_ms", "tab:orange")):
+        vals = [r[key] for r in ok]
+        ax.bar(labels, vals, bottom=bottom, color=colour, label=key.replace("_ms", ""))
+        bottom = [b + v for b, v in zip(bottom, vals)]
+    ax.set_ylabel("ms per coupled step")
+    ax.set_yscale("log")
+    ax.set_title("Coupled mixer step: DEM / liquid + coupling / exchange")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per case")
+    ap.add_argument("--out", type=Path, default=HERE / "results" / "mixer_backends.json")
+    args = ap.parse_args(argv)
+    counts = [4860] if args.quick else [4860, 19440]
+    sim_time = args.sim_time or (0.01 if args.quick else 0.02)
+    work = args.out.parent / "mixer_backends"
+    beds = args.out.parent / "beds"
+    work.mkdir(parents=True, exist_ok=True)
+    beds.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for count in counts:
+        bed = bed_for(count, beds)
+        for dem, parallel in (("liggghts", 1), ("liggghts", 2), ("yade", 1), ("yade", 2)):
+            rows.append(run_case(dem, parallel, count, bed, sim_time, work))
+    summary = {}
+    lig20 = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == max(counts) and r.get("exit") == 0]
+    if lig20:
+        best = min(lig20, key=lambda r: r["ms_per_step"])
+        dt = sim_time / best["steps"]
+        hours = best["ms_per_step"] * 1e-3 * math.ceil(PAPER_END / dt) / 3600
+        summary["paper_size_liggghts"] = {"ms_per_step": best["ms_per_step"], "ranks": best["parallel"], "dt": dt,
+                                          "steps": math.ceil(PAPER_END / dt), "projected_hours": hours,
+                                          "target_hours": 0.75, "met": hours <= 0.75}
+    for r in rows:
+        if r["backend"] == "yade" and r.get("exit") == 0:
+            r["overhead_over_dem"] = (r["liquid_ms"] + r["exchange_ms"]) / r["dem_ms"]
+    for count in counts:
+        lig = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == count and r.get("exit") == 0]
+        yade = [r for r in rows if r["backend"] == "yade" and r["solids"] == count and r.get("exit") == 0]
+        if lig and yade:
+            summary[f"speedup_liggghts_over_yade_{count}"] = (min(r["ms_per_step"] for r in yade)
+                                                              / min(r["ms_per_step"] for r in lig))
+    result = {"machine": platform.platform(), "cores": __import__("os").cpu_count(), "date": time.strftime("%Y-%m-%d"),
+              "rows": rows, "summary": summary}
+    args.out.write_text(json.dumps(result, indent=1))
+    plot(rows, args.out.with_suffix(".png"))
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
