@@ -106,7 +106,8 @@ def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = Tr
 
 
 def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] | tuple = (), block: bool = True,
-           plot: bool = True, timeout_s: float | None = None, control: str | Path | None = None, **fit_args) -> dict:
+           plot: bool = True, timeout_s: float | None = None, control: str | Path | None = None,
+           dem: str = "yade", **fit_args) -> dict:
     """U-tube through a porous block (paper sec 3.2): runs studies/u_tube/<scene_file> coupled with YADE
     (sphdem.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
     (rate, R^2, window, K, permeability k, C of eq 29, or the envelope fit when the tube oscillates)
@@ -114,7 +115,8 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
     control without the porous block: the solids are removed and the scene runs through `sphdem run`
     (no YADE), the liquid filling the block's place. `control`: the HDF5 of such a control run; its
     manometer frequency then corrects the eq 27 K for inertia (`inertia_corrected`), or, for an
-    oscillating run, its envelope rate is subtracted to give the block's own share (`block_share`)."""
+    oscillating run, its envelope rate is subtracted to give the block's own share (`block_share`).
+    dem="liggghts" runs the block with LIGGGHTS in process instead of YADE."""
     import time as wallclock
 
     from sphdem.analysis import u_tube as analysis
@@ -125,11 +127,15 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
     workdir.mkdir(parents=True, exist_ok=True)
     scene_path = STUDIES / "u_tube" / scene_file
     sets = list(sets)
-    tag = Path(scene_file).stem + ("" if block else "_no_block") + "".join(
+    tag = Path(scene_file).stem + ("" if block else "_no_block") + ("" if dem == "yade" else f"_{dem}") + "".join(
         "_" + s.replace("=", "-").replace("/", "_") for s in sets)
     out = workdir / f"{tag}.h5"
     start = wallclock.perf_counter()
-    if block:
+    if block and dem == "liggghts":
+        from sphdem.liggghts.run import run_coupled
+        code = run_coupled(scene_path, out, overrides_from(sets), 1, timeout_s)
+        status = "completed" if code == 0 else f"exit code {code}"
+    elif block:
         code = run_coupled_scene(scene_path, out, sets, timeout_s=timeout_s)
         status = "completed" if code == 0 else f"exit code {code}"
     else:
