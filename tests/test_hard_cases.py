@@ -63,24 +63,25 @@ def test_very_viscous_column_steps_far_above_the_explicit_viscous_limit(tmp_path
         assert a["kinetic_energy"][k] == pytest.approx(b["kinetic_energy"][-1], rel=0.1)
 
 
-# --- the mixer at its hardest: through real YADE, tiny vessel (see test_mixer_run.py) ---
+# --- the mixer at its hardest: through real YADE and through LIGGGHTS, tiny vessel (see test_mixer_run.py) ---
 
 from test_mixer_run import SCENE as MIXER_SCENE, TINY  # noqa: E402
 
 
-def mixer_run(tmp_path, name, *sets):
+def mixer_run(tmp_path, name, *sets, dem="yade"):
     from sphdem.mixer.experiment import run_mixer
     out = tmp_path / f"{name}.h5"
-    rc = run_mixer(MIXER_SCENE, out, TINY + list(sets), timeout_s=900, plots=False)
+    rc = run_mixer(MIXER_SCENE, out, TINY + list(sets), timeout_s=900, plots=False, dem=dem)
     return rc, out
 
 
-def test_mixer_with_very_viscous_liquid_and_blades_at_full_speed(tmp_path):
+@pytest.mark.parametrize("dem", ["yade", "liggghts"])
+def test_mixer_with_very_viscous_liquid_and_blades_at_full_speed(tmp_path, dem):
     # nu = 1 m^2/s (the paper's most viscous case) and h = 1.5 r, the blades at 10 rad/s within 0.01 s:
     # explicitly the liquid would need 0.125 h^2/nu = 1.1e-5 s, below the DEM step 4.6e-5 s; implicitly it
     # steps with the DEM.
     rc, out = mixer_run(tmp_path, "viscous", "liquid.kinematic_viscosity=1.0", "liquid.smoothing_length_factor=0.75",
-                        "liquid.viscosity_solver=\"implicit\"", "mixer.ramp_time=0.01", "time.end=0.2")
+                        "liquid.viscosity_solver=\"implicit\"", "mixer.ramp_time=0.01", "time.end=0.2", dem=dem)
     assert rc == 0
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "completed"
@@ -92,8 +93,9 @@ def test_mixer_with_very_viscous_liquid_and_blades_at_full_speed(tmp_path):
     assert np.median(dt) > 3 * 0.125 * h * h / 1.0
 
 
+@pytest.mark.parametrize("dem", ["yade", "liggghts"])
 @pytest.mark.parametrize("rule, limit", [(7e7, 1e-3), ("soft", 0.2)])
-def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit):
+def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit, dem):
     # Stiff: Table 4's k_n = 7e7 N/m with its damping replaced by the restitution 0.8 (Table 4's own c_n is
     # over-damped and refused); the step follows, t_c / 10 = 1.7e-6 s for 20 mm solids. Soft: k_n for
     # 10 % overlap at the tip speed (dt 10x larger than the default's). Both run on the same settled bed
@@ -103,11 +105,11 @@ def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit):
     bed = tmp_path / "bed.packing.npz"
     from sphdem.cli import overrides_from
     from sphdem.mixer.experiment import prepare_packing
-    prepare_packing(MIXER_SCENE, overrides_from(TINY), bed)
+    prepare_packing(MIXER_SCENE, overrides_from(TINY), bed, dem=dem)
     sets = [f"mixer.packing_file=\"{bed}\"", "mixer.refill=\"never\""]
     sets += ["mixer.start_time=0.0", "mixer.ramp_time=0.01"]  # blades at full speed from 0.01 s
     sets += ["time.end=0.02", f"dem.contact.normal_stiffness={rule}"] if rule != "soft" else ["dem.contact.max_overlap=0.1"]
-    rc, out = mixer_run(tmp_path, f"contact_{rule}", *sets)
+    rc, out = mixer_run(tmp_path, f"contact_{rule}", *sets, dem=dem)
     assert rc == 0
     with h5py.File(out, "r") as f:
         stats = json.loads(f.attrs["dem_statistics"])

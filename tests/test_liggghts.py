@@ -122,7 +122,10 @@ def tiny_mixers(tmp_path_factory):
     one, two = d / "one.h5", d / "two.h5"
     assert run_mixer(MIXER, one, short, timeout_s=600, plots=False, dem="liggghts", ranks=1) == 0
     assert run_mixer(MIXER, two, short, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
-    return out, one, two
+    two_full, yade = d / "two_full.h5", d / "yade.h5"
+    assert run_mixer(MIXER, two_full, TINY + bed, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
+    assert run_mixer(MIXER, yade, TINY + bed + ["mixer.refill=never"], timeout_s=600, plots=False) == 0
+    return out, one, two, two_full, yade
 
 
 def test_tiny_mixer_under_liggghts_follows_the_scene(tiny_mixers):
@@ -146,9 +149,21 @@ def test_tiny_mixer_two_ranks_match_one_before_round_off_grows(tiny_mixers):
     # Over the first 0.06 s (the blades start at 0.05 s) the bed's contact sums differ between 1 and 2 ranks
     # only in round-off; it grows chaotically in a sheared granular bed (measured: 0 until 0.075 s, 2e-6 m at
     # 0.1 s, centimetres by 0.3 s), so agreement later is statistical (docs/liggghts.md).
-    _, one, two = tiny_mixers
+    _, one, two, _, _ = tiny_mixers
     with h5py.File(one, "r") as a, h5py.File(two, "r") as b:
         pa, pb = a["mixer/solid_position"][:], b["mixer/solid_position"][:]
         d = a["mixer"].attrs["solid_diameter"]
     assert pa.shape == pb.shape
     assert np.max(np.abs(pa - pb)) < 1e-6 * d
+
+
+def test_tiny_mixer_mixes_alike_under_yade_and_liggghts(tiny_mixers):
+    # Same bed, same scene, other DEM (polygonal vs true cylinder, leapfrog vs velocity Verlet). The
+    # scatter of one backend is measured from its 1- and 2-rank runs, which part at round-off and then
+    # diverge chaotically like two seeds; the mean curves must agree within 3 sigma of it
+    # (sphdem/analysis/backend_agreement.py). Measured: RMS difference 0.015 against a 3-sigma band of 0.053.
+    from sphdem.analysis.backend_agreement import compare
+    out, _, _, two_full, yade = tiny_mixers
+    r = compare([out, two_full], [yade], start_time=0.05, k_sigma=3.0)
+    assert r["seed_difference_rms"] > 0, "1- and 2-rank runs identical: the scatter estimate is void"
+    assert r["agree"], {k: r[k] for k in ("seed_difference_rms", "backend_difference_rms", "band")}

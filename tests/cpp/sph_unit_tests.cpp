@@ -11,6 +11,7 @@
 #include "sphdem/neighbour_list.hpp"
 #include "sphdem/pair_terms.hpp"
 #include "sphdem/tait_eos.hpp"
+#include "sphdem/wall_contact.hpp"
 
 using namespace sphdem;
 
@@ -121,11 +122,53 @@ static void neighbour_list_matches_brute_force() {
         mismatches, duplicates, pairs);
 }
 
+// Skipping walls out of reach must never skip a wall that a point of the liquid's box can touch: random
+// boxes, planes, cylinders and oriented boxes, each checked against points sampled in the box (corners
+// included). For planes and cylinders the test is exact, so a wall within reach of a corner is kept.
+static void walls_out_of_reach_are_never_within_reach() {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  long missed = 0, exact_wrong = 0, skipped = 0, cases = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Eigen::Vector3d c(u(rng), u(rng), u(rng)), half(0.3 * (u(rng) + 1.1), 0.3 * (u(rng) + 1.1), 0.3 * (u(rng) + 1.1));
+    const Eigen::AlignedBox3d box(c - half, c + half);
+    WallPrimitive w;
+    w.shape = static_cast<WallPrimitive::Shape>(trial % 3);
+    w.point = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1.5;
+    w.normal = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    w.radius = 1.0 + u(rng);
+    w.half_size = Eigen::Vector3d(0.2 + 0.1 * u(rng), 0.1, 0.05);
+    w.axes = Eigen::AngleAxisd(3 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+    const double reach = 0.05;
+    const bool kept = wall_within_reach(w, box, reach);
+    double closest = 1e300;
+    Eigen::Vector3d n;
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector3d x = k < 8 ? box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(k))
+                                      : Eigen::Vector3d(c + half.cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng))));
+      closest = std::min(closest, w.signed_distance(x, n));
+    }
+    ++cases;
+    skipped += !kept;
+    missed += (!kept && closest < reach);
+    if (w.shape != WallPrimitive::Shape::box_outside) {
+      double corner_min = 1e300;
+      for (int k = 0; k < 8; ++k)
+        corner_min = std::min(corner_min, w.signed_distance(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(k)), n));
+      exact_wrong += (kept != (corner_min < reach));
+    }
+  }
+  CHECK(missed == 0 && exact_wrong == 0 && skipped > cases / 10,
+        "walls out of reach: %ld skipped walls were within reach, %ld plane/cylinder verdicts inexact, %ld of %ld skipped",
+        missed, exact_wrong, skipped, cases);
+}
+
 int main() {
   kernel_normalisation();
   kernel_derivative_matches_finite_difference();
   tait_round_trip();
   pair_terms_are_antisymmetric();
   neighbour_list_matches_brute_force();
+  walls_out_of_reach_are_never_within_reach();
   return sphdem_test::report();
 }

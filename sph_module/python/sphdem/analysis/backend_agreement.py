@@ -1,11 +1,12 @@
 """Do two DEM backends give the same mixing? The mixing-index curves of the same experiment under each
 backend, each run with two seeds, compared against the run-to-run scatter.
 
-Band. With two seeds per backend, the seed-to-seed difference d(t) = xi_1 - xi_2 has a standard deviation
-sqrt(2) sigma, where sigma is one run's scatter; the mean of a backend's two runs scatters by
-sigma / sqrt(2), and the difference of the two backends' means by sigma, if the backends agree. So the
-backends agree at 2 sigma when RMS_t(mean_A - mean_B) <= 2 sigma = sqrt(2) RMS_t(d), d pooled over both
-backends, over the frames where the blades turn (t >= mixer.start_time).
+Band. The difference d(t) = xi_1 - xi_2 of two runs of one backend (two seeds, or 1 and 2 ranks, whose
+round-off the sheared bed amplifies the same way) has a standard deviation sqrt(2) sigma, sigma being one
+run's scatter. If the backends agree, the difference of their means over n_a and n_b runs scatters by
+sigma sqrt(1/n_a + 1/n_b). So they agree at k sigma when RMS_t(mean_A - mean_B) <= k sigma
+sqrt(1/n_a + 1/n_b), with sigma = RMS_t(d) / sqrt(2), d pooled over the backends that have two runs, over
+the frames where the blades turn (t >= mixer.start_time). Reported: k = 2; the CI test uses k = 3.
 
     python3 -m sphdem.analysis.backend_agreement --a lig_s1.h5 lig_s2.h5 --b yade_s1.h5 yade_s2.h5 \\
         --out docs/liggghts/agreement.png
@@ -26,7 +27,7 @@ def curve(path) -> tuple[np.ndarray, np.ndarray, str]:
         return f["mixer/time"][:], f["mixer/mixing_index"][:], str(f.attrs.get("dem_backend", "yade"))
 
 
-def compare(runs_a: list, runs_b: list, start_time: float = 0.0) -> dict:
+def compare(runs_a: list, runs_b: list, start_time: float = 0.0, k_sigma: float = 2.0) -> dict:
     curves = [curve(p) for p in [*runs_a, *runs_b]]
     n = min(len(c[0]) for c in curves)
     t = curves[0][0][:n]
@@ -37,11 +38,12 @@ def compare(runs_a: list, runs_b: list, start_time: float = 0.0) -> dict:
     seed_rms = float(np.sqrt(np.mean(np.concatenate([d[moving] for d in diffs]) ** 2))) if diffs else float("nan")
     mean_diff = a.mean(axis=0) - b.mean(axis=0)
     rms = float(np.sqrt(np.mean(mean_diff[moving] ** 2)))
-    band = float(np.sqrt(2) * seed_rms)
+    sigma = seed_rms / np.sqrt(2)
+    band = float(k_sigma * sigma * np.sqrt(1 / len(a) + 1 / len(b)))
     return {"backends": [curves[0][2], curves[len(runs_a)][2]], "frames": int(n), "time": t.tolist(),
             "xi_a": a.tolist(), "xi_b": b.tolist(), "seed_difference_rms": seed_rms,
             "backend_difference_rms": rms, "backend_difference_max": float(np.max(np.abs(mean_diff[moving]))),
-            "band_2sigma": band, "agree": bool(rms <= band),
+            "k_sigma": k_sigma, "band": band, "agree": bool(rms <= band),
             "final_xi_a": a[:, -1].tolist(), "final_xi_b": b[:, -1].tolist()}
 
 
@@ -58,7 +60,7 @@ def plot(result: dict, png: Path) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("mixing index ξ (eq 25, 1 = segregated)")
     ax.set_title(f"Backends: RMS of mean difference {result['backend_difference_rms']:.3f}, "
-                 f"2σ band {result['band_2sigma']:.3f}", fontsize=9)
+                 f"{result['k_sigma']:g}σ band {result['band']:.3f}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ from sphdem import scene as scene_mod
 from sphdem.coupled_liquid import CoupledLiquid, log
 from sphdem.mixer.geometry import MixerGeometry
 
-OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes)
+OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes), at most
 
 
 def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None) -> float:
@@ -46,6 +46,7 @@ class LiquidOfFix:
         self.liquid = CoupledLiquid(self.scene, self.out, "liggghts")
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
         self.max_overlap = 0.0
+        self.overlap_interval = min(OVERLAP_SAMPLE_INTERVAL, self.scene["time"]["end"] / 20)
         self.next_overlap = 0.0
         self.started = False
 
@@ -59,7 +60,7 @@ class LiquidOfFix:
         t = self.liquid.sim.time
         if self.geo is not None and t >= self.next_overlap:
             self.max_overlap = max(self.max_overlap, largest_overlap(self.liquid.bodies, self.geo))
-            self.next_overlap = t + OVERLAP_SAMPLE_INTERVAL
+            self.next_overlap = t + self.overlap_interval
         return forces
 
 

@@ -172,7 +172,7 @@ def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | N
         return rc or 1
     log(f"coupled run exit {rc} after {time.perf_counter() - start:.0f} s; " + time_split(out, stats))
     if stats.get("backend") == "liggghts":
-        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d (sampled every 0.05 s); "
+        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d (sampled every min(0.05 s, end / 20)); "
             f"LIGGGHTS blade angle vs the liquid's schedule {stats.get('blade_angle_error_rad', float('nan')):.1e} rad")
     elif stats:
         log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d; YADE blade angle vs the "
