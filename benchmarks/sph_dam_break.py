@@ -10,6 +10,15 @@ neither code alone. The full-length runs give the front error and the time to so
 
   /usr/bin/python3 benchmarks/sph_dam_break.py                 # 8k and ~78k, timing + full 8k runs
   /usr/bin/python3 benchmarks/sph_dam_break.py --quick         # 8k timing only (about a minute)
+  /usr/bin/python3 benchmarks/sph_dam_break.py --quick --pysph # + PySPH's dam_break_3d (run_pysph.py)
+
+With --pysph, PySPH (1 thread, cubic spline, h = 1.2 dx) joins the alternating timing runs, in two
+cases (--pysph-case; run_pysph.py has the details; $SPHDEM_PYSPH locates PySPH):
+  example    its own dam_break_3d (SPHERIC Test 2 tank, not ours) at the same fluid particle count:
+             dx 0.04 m (9,360 fluid) beside our 10 mm (8,000 liquid), 0.02 m (~80,000) beside 4.6 mm.
+             No front error (its column is not Martin & Moyce's).
+  same_tank  PySPH's WCSPH scheme on our tank and lattice at our dx, hydrostatic start; without
+             --quick also the full run to 0.3 s at 10 mm with the front error and time to solution.
 Output: benchmarks/results/sph_dam_break.json
 """
 from __future__ import annotations
@@ -33,6 +42,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
 import run_liggghts_sph as liggghts  # noqa: E402
+import run_pysph  # noqa: E402
 from sphdem import scene as scene_mod  # noqa: E402
 from sphdem.analysis import dam_break  # noqa: E402
 
@@ -81,9 +91,49 @@ def run_liggghts(dx: float, t_end: float, max_steps: int | None) -> dict:
     return keep
 
 
+# PySPH's tank holds 84x our column's volume: equal fluid particle count, not equal dx.
+PYSPH_DX = {0.01: 0.04, 0.0046: 0.02}
+
+
+def run_pysph_leg(dx: float, max_steps: int | None, case: str = "example") -> dict:
+    if case == "same_tank":
+        r = run_pysph.run_same_tank(dx, max_steps, hdx=1.2, threads=1, nice=0)
+    else:
+        r = run_pysph.run(dx, max_steps, kernel="CubicSpline", hdx=1.2, threads=1, nice=0)  # same priority as ours
+    if "error" in r:
+        return r
+    return {**r, "n_liquid": r["n_fluid"], "us_per_liquid_particle_step": r["us_per_fluid_particle_step"]}
+
+
 def best_of(runs: list[dict]) -> dict:
     best = min(runs, key=lambda r: r["us_per_liquid_particle_step"])
     return {**best, "repeats_us_per_liquid_particle_step": [r["us_per_liquid_particle_step"] for r in runs]}
+
+
+def add_pysph(row: dict, runs: list[dict], repeats: int, key: str = "pysph") -> None:
+    """The PySPH leg of a row (row[key]) and its ratios to ours (same run, row[key + '_ratios'])."""
+    if "error" in runs[-1]:
+        row[key] = runs[-1]
+        print(f"[bench] PySPH: {runs[-1]['error']}", flush=True)
+        return
+    p, o = best_of(runs), row["sphdem"]
+    row[key] = p
+    o_all = 1e6 * o["wall_s"] / (o["steps"] * (o["n_liquid"] + o["n_boundary"]))
+    row[key + "_ratios"] = r = {
+        # > 1: ours is faster. Time per fluid particle-step, PySPH / ours (= throughput ours / PySPH).
+        "throughput_ratio_sphdem_over_pysph": p["us_per_liquid_particle_step"] / o["us_per_liquid_particle_step"],
+        # The same counting the wall / boundary particles too (ours: dummies, PySPH: one boundary layer).
+        "throughput_ratio_incl_boundary": p["us_per_particle_step_incl_boundary"] / o_all,
+        # PySPH's EPEC evaluates the forces twice per step, ours (kick-drift-kick) once.
+        "throughput_ratio_per_force_evaluation": (p["us_per_liquid_particle_step"] / p["force_evaluations_per_step"]
+                                                  / o["us_per_liquid_particle_step"]),
+        "us_per_liquid_particle_step_sphdem_over_pysph": o["us_per_liquid_particle_step"] / p["us_per_liquid_particle_step"],
+        "neighbour_ratio_sphdem_over_pysph": o["neighbours_within_support_mean"] / p["neighbours_within_support_mean"],
+    }
+    print(f"[bench] PySPH {p.get('case', 'example')} dx = {p['dx']} ({p['n_fluid']} fluid + {p['n_boundary']} boundary): "
+          f"{p['us_per_liquid_particle_step']:.3f} us per fluid particle-step (best of {repeats}) -> sphdem "
+          f"x{r['throughput_ratio_sphdem_over_pysph']:.2f} (incl. boundary x{r['throughput_ratio_incl_boundary']:.2f}, "
+          f"per force evaluation x{r['throughput_ratio_per_force_evaluation']:.2f})", flush=True)
 
 
 def main(argv=None) -> int:
@@ -92,15 +142,24 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--timing-steps", type=int, default=300)
     ap.add_argument("--out", type=Path, default=HERE / "results" / "sph_dam_break.json")
+    ap.add_argument("--pysph", action="store_true", help="add PySPH to the timing runs (see --pysph-case)")
+    ap.add_argument("--pysph-case", choices=("example", "same_tank", "both"), default="both")
     args = ap.parse_args(argv)
     spacings = [0.01] if args.quick else [0.01, 0.0046]  # ~8k and ~78k liquid particles
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for dx in spacings:
             ours, theirs = [], []
+            cases = ([] if not args.pysph else ["example", "same_tank"] if args.pysph_case == "both"
+                     else [args.pysph_case])
+            pysph = {c: [] for c in cases}
             for _ in range(args.repeats):
                 ours.append(run_ours(dx, 0.3, args.timing_steps, Path(tmp)))
                 theirs.append(run_liggghts(dx, 0.3, args.timing_steps))
+                for c in cases:
+                    if not (pysph[c] and "error" in pysph[c][-1]):
+                        pdx = PYSPH_DX.get(dx, 4 * dx) if c == "example" else dx
+                        pysph[c].append(run_pysph_leg(pdx, args.timing_steps, c))
             row = {"dx": dx, "sphdem": best_of(ours), "liggghts": best_of(theirs)}
             row["throughput_ratio"] = (row["liggghts"]["us_per_liquid_particle_step"]
                                        / row["sphdem"]["us_per_liquid_particle_step"])
@@ -109,6 +168,8 @@ def main(argv=None) -> int:
             print(f"[bench] dx = {dx}: sphdem {row['sphdem']['us_per_liquid_particle_step']:.3f} us, LIGGGHTS "
                   f"{row['liggghts']['us_per_liquid_particle_step']:.3f} us per particle-step (best of "
                   f"{args.repeats}) -> x{row['throughput_ratio']:.2f}", flush=True)
+            for c in cases:
+                add_pysph(row, pysph[c], args.repeats, "pysph" if c == "example" else "pysph_same_tank")
             if dx == 0.01 and not args.quick:
                 full_ours, full_theirs = run_ours(dx, 0.3, None, Path(tmp)), run_liggghts(dx, 0.3, None)
                 row["full_run"] = {"sphdem": full_ours, "liggghts": full_theirs,
@@ -117,6 +178,13 @@ def main(argv=None) -> int:
                       f"error {100 * full_ours['front_max_abs_relative_error']:.1f} %), LIGGGHTS "
                       f"{full_theirs['wall_s']:.1f} s ({full_theirs['steps']} steps, front error "
                       f"{100 * full_theirs['front_max_abs_relative_error']:.1f} %)", flush=True)
+                if "same_tank" in cases:
+                    full_p = run_pysph_leg(dx, None, "same_tank")
+                    row["full_run"]["pysph_same_tank"] = full_p
+                    if "error" not in full_p:
+                        row["full_run"]["time_to_solution_ratio_pysph"] = full_p["wall_s"] / full_ours["wall_s"]
+                        print(f"[bench] full 0.3 s: PySPH (our tank) {full_p['wall_s']:.1f} s ({full_p['steps']} "
+                              f"steps, front error {100 * full_p['front_max_abs_relative_error']:.1f} %)", flush=True)
             rows.append(row)
     report = {"benchmark": "sph_dam_break", "date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(),
               "cpu_count": os.cpu_count(), "load_average_1min_end": os.getloadavg()[0], "cases": rows}

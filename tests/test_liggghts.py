@@ -28,7 +28,7 @@ def frontend(tmp_path, text, *extra):
     script = tmp_path / "case.in"
     script.write_text(text)
     return subprocess.run([sys.executable, "-m", "sphdem", "liggghts", str(script), *extra], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120, env=environment(1))
+                          capture_output=True, text=True, timeout=120, env=environment())
 
 
 def test_liggghts_error_is_a_message_and_exit_2(tmp_path):
@@ -74,7 +74,7 @@ def test_liggghts_contact_is_the_linear_spring_dashpot(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text(RESTITUTION_PROBE)
     r = subprocess.run([sys.executable, str(probe), json.dumps(c), str(dt), str(tmp_path / "screen")],
-                       capture_output=True, text=True, timeout=120, env=environment(1))
+                       capture_output=True, text=True, timeout=120, env=environment())
     assert r.returncode == 0, r.stderr
     e = json.loads(r.stdout.strip().splitlines()[-1])["vz"]
     m = 1000.0 * math.pi * 0.02 ** 3 / 6

@@ -29,12 +29,13 @@ def log(msg: str) -> None:
     print(f"[sphdem] {msg}", flush=True)
 
 
-def environment(ranks: int) -> dict:
-    """One OpenMP thread per rank when several ranks share the cores (a waiting rank polls); with one rank
-    the liquid takes the cores between DEM steps (the two never run at once in one process)."""
-    cores = os.cpu_count() or 2
-    threads = max(1, cores // ranks)
-    return mpi_env(extra={"OMP_NUM_THREADS": str(threads), "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+def environment() -> dict:
+    """The liquid on one OpenMP thread unless OMP_NUM_THREADS says otherwise. A coupled scene's liquid is
+    small beside its solids (132-1,060 particles in the mixers), and passive OpenMP threads wake up for
+    each of a step's parallel regions: measured with 264 liquid particles and 4,860 solids, the liquid
+    stage took 2.58 ms per step on 2 threads and 1.27 ms on 1. Set OMP_NUM_THREADS for a large liquid."""
+    threads = os.environ.get("OMP_NUM_THREADS", "1")
+    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
 
 
 def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
@@ -43,7 +44,7 @@ def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
         cmd = ["mpirun", "-np", str(ranks), "--bind-to", "none", *cmd]
     log(" ".join(cmd))
     try:
-        return subprocess.run(cmd, env=environment(ranks), cwd=REPO, timeout=timeout_s).returncode
+        return subprocess.run(cmd, env=environment(), cwd=REPO, timeout=timeout_s).returncode
     except subprocess.TimeoutExpired:
         print(f"[sphdem] LIGGGHTS run killed after {timeout_s} s", file=sys.stderr)
         return 124
