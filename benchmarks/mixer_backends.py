@@ -71,6 +71,9 @@ def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, wo
     out = work / f"{dem}_{parallel}_{count}.h5"
     sets = [f"mixer.solid_count={count}", f"mixer.packing_file={bed}", "mixer.refill=never", "mixer.start_time=0",
             "mixer.ramp_time=0.005", f"time.end={sim_time}", "mixer.record_interval=1.0",
+            # The series default is time.end / 200, every 4-9 steps of these short runs: 0.5 ms per step of
+            # HDF5 writes (profiled). 5 ms: about what the 2.2 s default mixer writes (11 ms).
+            "output.series_interval=0.005",
             "output.progress_interval=30"]
     if dem == "yade":
         sets.append(f"dem.threads={parallel}")

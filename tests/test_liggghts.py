@@ -105,8 +105,9 @@ def test_settling_sphere_under_liggghts_matches_yade(settling_runs):
 
 
 def test_settling_sphere_two_ranks_match_one(settling_runs):
-    # The liquid sees the spheres in atom-ID order whatever the rank count; one sphere has no contact
-    # sums to reorder, so only the liquid's thread count differs (1 vs 2 OpenMP threads): round-off.
+    # The liquid sees the spheres in atom-ID order whatever the rank count, and one sphere has no contact
+    # sums to reorder. 1e-12 m/s: round-off only (measured 6e-15 when the 1-rank liquid ran on 2 OpenMP
+    # threads; both run on one now).
     with h5py.File(settling_runs["liggghts"], "r") as a, h5py.File(settling_runs["liggghts_2"], "r") as b:
         va, vb = a["coupled/sphere_velocity"][:], b["coupled/sphere_velocity"][:]
     assert va.shape == vb.shape and np.max(np.abs(va - vb)) < 1e-12
@@ -116,20 +117,18 @@ def test_settling_sphere_two_ranks_match_one(settling_runs):
 def tiny_mixers(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmixer")
     bed = [f"mixer.packing_file={d / 'bed.npz'}"]
-    out = d / "tiny.h5"
-    assert run_mixer(MIXER, out, TINY + bed, timeout_s=600, plots=False, dem="liggghts") == 0
-    short = TINY[:-1] + ["time.end=0.06", "mixer.record_interval=0.01"] + bed
-    one, two = d / "one.h5", d / "two.h5"
-    assert run_mixer(MIXER, one, short, timeout_s=600, plots=False, dem="liggghts", ranks=1) == 0
-    assert run_mixer(MIXER, two, short, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
-    two_full, yade = d / "two_full.h5", d / "yade.h5"
-    assert run_mixer(MIXER, two_full, TINY + bed, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
-    assert run_mixer(MIXER, yade, TINY + bed + ["mixer.refill=never"], timeout_s=600, plots=False) == 0
-    return out, one, two, two_full, yade
+    runs = {name: d / f"{name}.h5" for name in ("one", "two", "seed2", "yade")}
+    assert run_mixer(MIXER, runs["one"], TINY + bed, timeout_s=600, plots=False, dem="liggghts") == 0
+    assert run_mixer(MIXER, runs["two"], TINY + bed, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
+    # Another seed: another fill (its own bed) and another liquid thinning, for the run-to-run scatter.
+    assert run_mixer(MIXER, runs["seed2"], TINY + ["mixer.seed=2", f"mixer.packing_file={d / 'bed2.npz'}"],
+                     timeout_s=600, plots=False, dem="liggghts") == 0
+    assert run_mixer(MIXER, runs["yade"], TINY + bed + ["mixer.refill=never"], timeout_s=600, plots=False) == 0
+    return runs
 
 
 def test_tiny_mixer_under_liggghts_follows_the_scene(tiny_mixers):
-    out = tiny_mixers[0]
+    out = tiny_mixers["one"]
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "completed" and f.attrs["dem_backend"] == "liggghts"
         g = f["mixer"]
@@ -137,33 +136,33 @@ def test_tiny_mixer_under_liggghts_follows_the_scene(tiny_mixers):
         assert g["time"][-1] == pytest.approx(0.3, abs=1e-3) and np.all(np.isfinite(g["mixing_index"][:]))
         stats = json.loads(f.attrs["dem_statistics"])
     # The blades LIGGGHTS turned are where the liquid's schedule put its walls: the mesh dump carries 6
-    # digits (1e-5 rad); a step of lag would show as omega dt = 4.6e-4 rad.
+    # digits (a few 1e-6 rad); a step of lag would show as omega dt = 4.6e-4 rad.
     assert stats["blade_angle_error_rad"] < 5e-5
-    # The overlap rule (1 % of d at the blade tip speed) holds in LIGGGHTS' contacts too (measured 0.4 %).
+    # The overlap rule (1 % of d at the blade tip speed) holds in LIGGGHTS' contacts too, blades included
+    # (measured 0.4 %).
     assert stats["max_overlap_fraction"] < 0.015
     script = out.with_suffix(".in").read_text()
     assert "sphdem/coupling scene" in script and "hooke/stiffness" in script and "zcylinder" in script
 
 
-def test_tiny_mixer_two_ranks_match_one_before_round_off_grows(tiny_mixers):
-    # Over the first 0.06 s (the blades start at 0.05 s) the bed's contact sums differ between 1 and 2 ranks
-    # only in round-off; it grows chaotically in a sheared granular bed (measured: 0 until 0.075 s, 2e-6 m at
-    # 0.1 s, centimetres by 0.3 s), so agreement later is statistical (docs/liggghts.md).
-    _, one, two, _, _ = tiny_mixers
-    with h5py.File(one, "r") as a, h5py.File(two, "r") as b:
+def test_tiny_mixer_two_ranks_match_one(tiny_mixers):
+    # Same bed, same liquid (one OpenMP thread either way): LIGGGHTS on 2 ranks gives the same solids, frame
+    # for frame, over the 0.3 s with the blades turning (measured: identical). 1e-9 d leaves room for
+    # round-off only. (With the liquid on 2 threads in one of them, the sheared bed amplified that
+    # round-off to 2e-6 m by 0.1 s and centimetres by 0.3 s: then agreement is statistical, as between seeds.)
+    with h5py.File(tiny_mixers["one"], "r") as a, h5py.File(tiny_mixers["two"], "r") as b:
         pa, pb = a["mixer/solid_position"][:], b["mixer/solid_position"][:]
         d = a["mixer"].attrs["solid_diameter"]
     assert pa.shape == pb.shape
-    assert np.max(np.abs(pa - pb)) < 1e-6 * d
+    assert np.max(np.abs(pa - pb)) < 1e-9 * d
 
 
 def test_tiny_mixer_mixes_alike_under_yade_and_liggghts(tiny_mixers):
-    # Same bed, same scene, other DEM (polygonal vs true cylinder, leapfrog vs velocity Verlet). The
-    # scatter of one backend is measured from its 1- and 2-rank runs, which part at round-off and then
-    # diverge chaotically like two seeds; the mean curves must agree within 3 sigma of it
-    # (sphdem/analysis/backend_agreement.py). Measured: RMS difference 0.015 against a 3-sigma band of 0.053.
+    # Same scene, other DEM (polygonal vs true cylinder, leapfrog vs velocity Verlet). The run-to-run
+    # scatter is measured from two LIGGGHTS seeds (two fills); the YADE run on the first seed's bed must
+    # agree with their mean within 3 sigma of it (sphdem/analysis/backend_agreement.py). Measured: seed
+    # RMS 0.046, backend difference RMS 0.023 against a band of 0.12.
     from sphdem.analysis.backend_agreement import compare
-    out, _, _, two_full, yade = tiny_mixers
-    r = compare([out, two_full], [yade], start_time=0.05, k_sigma=3.0)
-    assert r["seed_difference_rms"] > 0, "1- and 2-rank runs identical: the scatter estimate is void"
+    r = compare([tiny_mixers["one"], tiny_mixers["seed2"]], [tiny_mixers["yade"]], start_time=0.05, k_sigma=3.0)
+    assert r["seed_difference_rms"] > 0, "two seeds gave identical curves: the scatter estimate is void"
     assert r["agree"], {k: r[k] for k in ("seed_difference_rms", "backend_difference_rms", "band")}

@@ -92,7 +92,7 @@ def test_paper_size_u_tube_with_the_papers_coupling_oscillates(tmp_path):
 
 def test_u_tube_under_liggghts_gives_the_same_fit(runs, tmp_path):
     # The block's spheres are fixed, so the DEM only holds them: with LIGGGHTS in process instead of YADE
-    # over MPI the liquid sees the same spheres and only its thread count differs (round-off). 1e-4: far
+    # over MPI the liquid sees the same spheres; only round-off can differ. 1e-4: far
     # below any physical change (the calibrated C moves the rate by percent).
     block, _ = runs
     lig = verification.u_tube(tmp_path, "scene_short.json", plot=False, timeout_s=600, dem="liggghts")

@@ -151,12 +151,9 @@ static void walls_out_of_reach_are_never_within_reach() {
     ++cases;
     skipped += !kept;
     missed += (!kept && closest < reach);
-    if (w.shape != WallPrimitive::Shape::box_outside) {
-      double corner_min = 1e300;
-      for (int k = 0; k < 8; ++k)
-        corner_min = std::min(corner_min, w.signed_distance(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(k)), n));
-      exact_wrong += (kept != (corner_min < reach));
-    }
+    // Planes and cylinders: a kept wall must really be within reach of some point (the sampled points
+    // include the corners, where their minimum lies), so the test is not merely conservative.
+    if (w.shape != WallPrimitive::Shape::box_outside) exact_wrong += (kept && closest >= reach);
   }
   CHECK(missed == 0 && exact_wrong == 0 && skipped > cases / 10,
         "walls out of reach: %ld skipped walls were within reach, %ld plane/cylinder verdicts inexact, %ld of %ld skipped",

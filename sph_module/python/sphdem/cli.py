@@ -47,9 +47,10 @@ def add_backend_options(parser) -> None:
 
 
 def main(argv=None) -> int:
+    from_command_line = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["liggghts"]:  # its own arguments, like the stock LIGGGHTS binary
-        if "OMP_WAIT_POLICY" not in os.environ:
+        if from_command_line and "OMP_WAIT_POLICY" not in os.environ:
             # OpenMP reads it when it loads (already done): without PASSIVE, threads that spin while LIGGGHTS
             # steps made a tiny mixer 40x slower on a busy 2-core machine. Start again with it set.
             os.execve(sys.executable, [sys.executable, "-m", "sphdem", *argv],

@@ -31,6 +31,9 @@ def compare(runs_a: list, runs_b: list, start_time: float = 0.0, k_sigma: float 
     curves = [curve(p) for p in [*runs_a, *runs_b]]
     n = min(len(c[0]) for c in curves)
     t = curves[0][0][:n]
+    for c in curves[1:]:
+        if not np.allclose(c[0][:n], t, atol=1e-9):
+            raise ValueError("the runs were recorded at different times (mixer.record_interval): compare like with like")
     xi = np.array([c[1][:n] for c in curves])
     a, b = xi[: len(runs_a)], xi[len(runs_a):]
     moving = t >= start_time - 1e-12

@@ -9,6 +9,7 @@ here the contact damping alone settles the bed.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -80,7 +81,7 @@ def fill(scene: dict, out: Path) -> int:
             f"speed {np.percentile(v, 99):.3g} m/s); raise it")
         return 2
     bodies = np.column_stack([atoms[:, 1:7], atoms[:, 7]])
-    overlap = largest_overlap(bodies, geo) / m["solid_diameter"]
+    overlap = largest_overlap(bodies, geo, math.radians(m["initial_angle_deg"])) / m["solid_diameter"]
     tmp = out.with_suffix(".tmp.npz")
     np.savez(tmp, centres=atoms[:, 1:4], radii=atoms[:, 7], species=species, settle_time=settle_time,
              steps=steps, wall_seconds=wall, max_overlap=overlap, backend="liggghts")

@@ -29,7 +29,8 @@ def statistics(fix: liquid.LiquidOfFix, wall: float, ranks: int) -> dict:
             "dt": fix.scene["dem"]["dt"], "wall_seconds": wall, "liquid_seconds": t["liquid_s"],
             "exchange_seconds": t["gather_s"], "dem_seconds": max(0.0, wall - t["liquid_s"] - t["gather_s"]),
             "max_overlap_fraction": (fix.max_overlap / (2 * float(fix.liquid.bodies[:, 6].max()))
-                                     if fix.liquid.bodies is not None else float("nan"))}
+                                     if fix.liquid.bodies is not None and len(fix.liquid.bodies) else float("nan")),
+            "note": "wall_seconds and dem_seconds include LIGGGHTS' set-up (read_data, walls) and the liquid's build"}
 
 
 def run_script(path: str, variables: dict, screen: str) -> int:
@@ -43,10 +44,11 @@ def run_script(path: str, variables: dict, screen: str) -> int:
         lmp.file(path)
     except _core.InstabilityError as err:
         status, message, rc = "unstable", str(err), 3
-    except (LiggghtsError, ValueError, OSError, RuntimeError) as err:
-        if "liquid on rank 0 stopped" in str(err):
+    except Exception as err:  # noqa: BLE001 - any error: the liquid's file still gets its status
+        if rank != 0 and "liquid on rank 0 stopped" in str(err):
             return 3  # rank 0 reports it
-        status, message, rc = "failed", str(err), 2
+        kind = "" if isinstance(err, (LiggghtsError, ValueError, OSError, RuntimeError)) else f"{type(err).__name__}: "
+        status, message, rc = "failed", kind + str(err), 2
     wall = time.perf_counter() - start
     if rc and rank == 0:
         log(("STOPPED: " if rc == 3 else "ERROR: ") + message)

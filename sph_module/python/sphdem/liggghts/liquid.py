@@ -10,12 +10,15 @@ import numpy as np
 from sphdem import scene as scene_mod
 from sphdem.coupled_liquid import CoupledLiquid, log
 from sphdem.mixer.geometry import MixerGeometry
+from sphdem.mixer.schedule import BladeSchedule
 
 OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes), at most
 
 
-def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None) -> float:
-    """Largest sphere-sphere (and, in a mixer, sphere-floor and sphere-vessel) overlap [m]."""
+def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None, blade_angle: float | None = None) -> float:
+    """Largest overlap [m] of a sphere with another sphere and, in a mixer, with the floor, the lid, the
+    vessel and (at blade_angle [rad]) the blade plates, whose DEM surface is the plate's mid-plane (the
+    mesh LIGGGHTS sees, the facets YADE sees): every contact YADE's max_overlap counts."""
     from scipy.spatial import cKDTree
     x, r = bodies[:, 0:3], bodies[:, 6]
     depth = 0.0
@@ -25,8 +28,13 @@ def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None) -> float:
         depth = max(depth, float(np.max(r[pairs[:, 0]] + r[pairs[:, 1]] - d)))
     if geo is not None:
         depth = max(depth, float(np.max(r - (x[:, 2] - geo.floor_z))))
+        depth = max(depth, float(np.max(r - (geo.floor_z + geo.vessel_height - x[:, 2]))))
         rho = np.hypot(x[:, 0] - geo.axis_center[0], x[:, 1] - geo.axis_center[1])
         depth = max(depth, float(np.max(rho + r - geo.vessel_radius)))
+        if blade_angle is not None:
+            for centre, axes, half in geo.blade_frames(blade_angle):
+                q = np.abs((x - centre) @ axes) - np.array([half[0], half[1], 0.0])
+                depth = max(depth, float(np.max(r - np.linalg.norm(np.maximum(q, 0.0), axis=1))))
     return depth
 
 
@@ -45,6 +53,7 @@ class LiquidOfFix:
         self.out = opts["out"]
         self.liquid = CoupledLiquid(self.scene, self.out, "liggghts")
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
+        self.schedule = BladeSchedule.from_scene(self.scene["mixer"]) if self.geo is not None else None
         self.max_overlap = 0.0
         self.overlap_interval = min(OVERLAP_SAMPLE_INTERVAL, self.scene["time"]["end"] / 20)
         self.next_overlap = 0.0
@@ -55,11 +64,16 @@ class LiquidOfFix:
             self.started = True
             return self.liquid.start(bodies)
         if not advance:  # a new `run` command: same state, same forces
+            if len(self.liquid.forces) != len(bodies):
+                raise ValueError(f"fix {self.fix_id} sphdem/coupling: the group has {len(bodies)} atoms now, "
+                                 f"{len(self.liquid.forces)} when the liquid started; atoms may not be added or "
+                                 "removed between runs of a coupled script")
             return self.liquid.forces
         forces = self.liquid.step(bodies, dt)
         t = self.liquid.sim.time
         if self.geo is not None and t >= self.next_overlap:
-            self.max_overlap = max(self.max_overlap, largest_overlap(self.liquid.bodies, self.geo))
+            self.max_overlap = max(self.max_overlap, largest_overlap(self.liquid.bodies, self.geo,
+                                                                     self.schedule.angle(t)))
             self.next_overlap = t + self.overlap_interval
         return forces
 

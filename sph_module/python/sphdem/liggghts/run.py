@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -43,10 +44,21 @@ def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
     if ranks > 1:
         cmd = ["mpirun", "-np", str(ranks), "--bind-to", "none", *cmd]
     log(" ".join(cmd))
+    # Its own session, so a timeout stops mpirun and every rank (SIGTERM, then SIGKILL), not mpirun alone.
+    proc = subprocess.Popen(cmd, env=environment(), cwd=REPO, start_new_session=True)
     try:
-        return subprocess.run(cmd, env=environment(), cwd=REPO, timeout=timeout_s).returncode
+        return proc.wait(timeout=timeout_s)
     except subprocess.TimeoutExpired:
-        print(f"[sphdem] LIGGGHTS run killed after {timeout_s} s", file=sys.stderr)
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(proc.pid, sig)
+                proc.wait(timeout=5.0)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+            except ProcessLookupError:
+                break
+        print(f"[sphdem] LIGGGHTS run stopped after {timeout_s} s (wall-clock limit)", file=sys.stderr)
         return 124
 
 
@@ -61,8 +73,8 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
     density = scene["solids"]["density"]
     data = out.with_suffix(".data")
     if m is not None:
-        bed = np.load(scene["solids"]["packing_file"])
-        centres, radii, types = bed["centres"], bed["radii"], bed["species"].astype(int) + 1
+        with np.load(scene["solids"]["packing_file"]) as bed:
+            centres, radii, types = bed["centres"], bed["radii"], bed["species"].astype(int) + 1
         n_types, contact = 2, scene["dem"]["contact"]
         lo, hi = scene["domain"]["lo"], scene["domain"]["hi"]
         text = [script.header(lo, hi, n_types, 0.25 * 2 * float(radii.max()), data),
@@ -78,7 +90,7 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
         lo = np.minimum(scene["domain"]["lo"], (centres - radii[:, None]).min(axis=0)) - margin
         hi = np.maximum(scene["domain"]["hi"], (centres + radii[:, None]).max(axis=0)) + margin
         # Shrink-wrapped with the domain as its minimum: a sphere that leaves the liquid is not lost.
-        text = [script.header(lo, hi, n_types, 0.5 * float(radii.max()), data).replace("boundary f f f", "boundary m m m"),
+        text = [script.header(lo, hi, n_types, 0.5 * float(radii.max()), data, boundary="m m m"),
                 script.contact_lines(script.linear_contact_like_yade(radii), n_types)]
         if not scene["solids"]["fixed"]:
             text.append(script.motion_lines(scene["gravity"], dt))
@@ -106,7 +118,7 @@ def blade_dump_pattern(out: Path) -> str:
 
 def blade_angle_error(stl: Path, scene: dict, t: float) -> float:
     """Largest distance of a dumped blade vertex from the schedule's blades at time t, over the tip radius
-    [rad] (the dump carries 6 digits: about 1e-5 rad resolution)."""
+    [rad] (the dump carries 6 significant digits: a few 1e-6 rad at the mixers' sizes)."""
     from sphdem.mixer.schedule import BladeSchedule
     geo = MixerGeometry.from_scene(scene["mixer"])
     expected = geo.blade_corners(BladeSchedule.from_scene(scene["mixer"]).angle(t)).reshape(-1, 3)

@@ -22,10 +22,10 @@ from sphdem.scene import SceneError
 WALL_TYPE = 1
 
 
-def header(lo, hi, n_types: int, skin: float, data_file: Path | None = None) -> str:
+def header(lo, hi, n_types: int, skin: float, data_file: Path | None = None, boundary: str = "f f f") -> str:
     """Units, atom style, the box [lo, hi] (from `data_file` when given, which then holds the atoms)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    lines = ["units si", "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+    lines = ["units si", "atom_style granular", "atom_modify map array", f"boundary {boundary}", "newton off",
              "communicate single vel yes"]
     if data_file is not None:
         lines.append(f"read_data {data_file}")
@@ -58,9 +58,11 @@ WALL_SETTINGS = "absolute_damping on"
 
 def linear_contact_like_yade(radii: np.ndarray) -> dict:
     """Sphere-sphere contact of the generic coupled scenes, as yade_scripts/coupled_scene.py has it:
-    FrictMat(young 1e7 Pa, friction 0.5) gives YADE's linear k_n = E R for equal spheres, no damping."""
+    FrictMat(young 1e7 Pa, poisson 0.3, friction 0.5) gives YADE's linear k_n = E R for equal spheres and
+    k_t = 0.3 k_n, no damping. One value for all pairs (the mean radius): YADE's k_n follows each pair's
+    radii; the coupled benchmarks have equal spheres."""
     k = 1e7 * float(np.mean(radii))
-    return {"normal_stiffness": k, "tangential_stiffness": 0.0, "normal_damping": 0.0, "tangential_damping": 0.0,
+    return {"normal_stiffness": k, "tangential_stiffness": 0.3 * k, "normal_damping": 0.0, "tangential_damping": 0.0,
             "friction": 0.5}
 
 

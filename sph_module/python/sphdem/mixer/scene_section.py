@@ -194,7 +194,4 @@ def expand(raw: dict) -> dict:
     m["liquid_count"] = count
     out = raw.setdefault("output", {})
     out.setdefault("snapshot_interval", 0)  # the /mixer frames hold the particles; no liquid-only snapshots
-    # The liquid's diagnostics series every 5 ms, not the liquid-only default of 0.1 ms: at 0.1 ms it was
-    # written every 4-9 DEM steps and cost 0.5 ms per step in HDF5 writes (profiled, 4,860 solids).
-    out.setdefault("series_interval", 0.005)
     return raw
