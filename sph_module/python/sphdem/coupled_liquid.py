@@ -77,6 +77,10 @@ class CoupledLiquid:
         self.next_series = self.next_snap = 0.0
         self.bodies = self.forces = self.recorder = None
         self.n_sub = 1
+        self.liquid_mask = np.asarray(self.sim.kind) == 0
+        self.reach = 2 * self.sim.config.fluid.smoothing_length * (1 + 1e-9)  # the kernel support [m]
+        self.periodic = any(scene["domain"]["periodic"])
+        self.selected = None
         self.dem_dt = float("nan")
         self.substeps_total = self.exchanged_total = self.exchanges = 0
         self.start_wall = self.last_progress = wallclock.perf_counter()
@@ -155,10 +159,33 @@ class CoupledLiquid:
             self.side.move_blades(self.sim, t_new)
 
     def _set_spheres(self, bodies: np.ndarray) -> None:
-        self.coupling.set_spheres(bodies[:, 0:3], bodies[:, 3:6], bodies[:, 6])
+        """Hands the coupling the spheres within reach of the liquid: a sphere whose centre lies farther
+        than 2h outside the liquid's bounding box has no liquid neighbour, so it exerts and feels nothing,
+        and copying it and sorting it into the coupling's grid (40 ns per sphere, every sub-step) is
+        wasted. Periodic domains hand over every sphere (the box test ignores images)."""
+        self.selected = self._in_reach(bodies)
+        b = bodies if self.selected is None else bodies[self.selected]
+        self.coupling.set_spheres(b[:, 0:3], b[:, 3:6], b[:, 6])
+
+    def _in_reach(self, bodies: np.ndarray) -> np.ndarray | None:
+        if self.periodic:
+            return None
+        liquid = np.asarray(self.sim.position)[self.liquid_mask]
+        if len(liquid) == 0:
+            return np.zeros(0, dtype=np.int64)
+        lo, hi = liquid.min(axis=0) - self.reach, liquid.max(axis=0) + self.reach
+        inside = (bodies[:, 0] >= lo[0]) & (bodies[:, 0] <= hi[0])  # per axis: 10x faster than on (n, 3)
+        for k in (1, 2):
+            inside &= (bodies[:, k] >= lo[k]) & (bodies[:, k] <= hi[k])
+        return np.flatnonzero(inside)
 
     def _forces(self) -> np.ndarray:
-        self.forces = np.array(self.coupling.sphere_forces, dtype=float).reshape(-1, 3)
+        f = np.array(self.coupling.sphere_forces, dtype=float).reshape(-1, 3)
+        if self.selected is not None:
+            full = np.zeros((len(self.bodies), 3))
+            full[self.selected] = f
+            f = full
+        self.forces = f
         return self.forces
 
     def _progress(self) -> None:

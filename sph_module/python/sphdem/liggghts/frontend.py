@@ -26,7 +26,8 @@ def log(msg: str) -> None:
 def statistics(fix: liquid.LiquidOfFix, wall: float, ranks: int) -> dict:
     t = instance._liggghts.exchange_timings(fix.fix_id)
     return {"backend": "liggghts", "ranks": ranks, "steps": t["steps"], "solids": t["spheres"],
-            "dt": fix.scene["dem"]["dt"], "wall_seconds": wall, "liquid_seconds": t["liquid_s"],
+            "dt": fix.scene["dem"]["dt"], "wall_seconds": wall, "liquid_seconds": t["liquid_s"] - fix.diagnostics_s,
+            "diagnostics_seconds": fix.diagnostics_s,  # overlap sampling (YADE's is outside its engine times)
             "exchange_seconds": t["gather_s"], "dem_seconds": max(0.0, wall - t["liquid_s"] - t["gather_s"]),
             "max_overlap_fraction": (fix.max_overlap / (2 * float(fix.liquid.bodies[:, 6].max()))
                                      if fix.liquid.bodies is not None and len(fix.liquid.bodies) else float("nan")),

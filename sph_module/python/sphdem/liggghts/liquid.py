@@ -5,6 +5,8 @@ The spheres arrive in ascending atom-ID order: for a mixer scene the IDs are the
 the species of /mixer/solid_species line up."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from sphdem import scene as scene_mod
@@ -55,6 +57,7 @@ class LiquidOfFix:
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
         self.schedule = BladeSchedule.from_scene(self.scene["mixer"]) if self.geo is not None else None
         self.max_overlap = 0.0
+        self.diagnostics_s = 0.0  # [s] spent sampling the overlap: a diagnostic, not the liquid's cost
         self.overlap_interval = min(OVERLAP_SAMPLE_INTERVAL, self.scene["time"]["end"] / 20)
         self.next_overlap = 0.0
         self.started = False
@@ -72,9 +75,11 @@ class LiquidOfFix:
         forces = self.liquid.step(bodies, dt)
         t = self.liquid.sim.time
         if self.geo is not None and t >= self.next_overlap:
+            start = time.perf_counter()
             self.max_overlap = max(self.max_overlap, largest_overlap(self.liquid.bodies, self.geo,
                                                                      self.schedule.angle(t)))
             self.next_overlap = t + self.overlap_interval
+            self.diagnostics_s += time.perf_counter() - start
         return forces
 
 
