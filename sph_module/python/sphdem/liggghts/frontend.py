@@ -59,6 +59,7 @@ def run_script(path: str, variables: dict, screen: str) -> int:
         log(f"{fix.fix_id}: {stats['steps']} DEM steps on {ranks} rank(s), wall {wall:.1f} s: DEM "
             f"{stats['dem_seconds']:.1f} s, liquid + coupling {stats['liquid_seconds']:.1f} s, gather/scatter "
             f"{stats['exchange_seconds']:.2f} s; largest overlap {100 * stats['max_overlap_fraction']:.3g} % of d")
+    liquid.LIQUIDS.clear()  # closed: a later script in this process may use the same fix IDs
     if lmp is not None:
         lmp.close()
     return rc
