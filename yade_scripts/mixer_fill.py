@@ -13,7 +13,7 @@ import numpy as np
 from sphdem import scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.mixer import yade_build
-from sphdem.mixer.filling import fill_positions
+from sphdem.mixer.filling import bed_at_rest, fill_positions
 from sphdem.mixer.geometry import MixerGeometry
 
 from yade import O
@@ -56,9 +56,7 @@ while O.time < m["fill_max_time"]:
         print(f"[mixer-fill] t = {O.time:.3g} s, v_max = {v.max():.3g} m/s, v_99% = {np.percentile(v, 99):.3g} m/s, wall {time.perf_counter() - start:.0f} s",
               file=sys.stderr, flush=True)
         last_log = time.perf_counter()
-    # At rest when 99 % of the solids are slower than the rest speed: single rattlers on the surface
-    # keep v_max up long after the bed itself has stopped moving.
-    if O.time > 0.1 and np.percentile(v, 99) < m["fill_rest_speed"]:
+    if bed_at_rest(O.time, v, m):
         at_rest = True
         break
 if not at_rest:

@@ -117,7 +117,9 @@ class CoupledLiquid:
         self._begin_substep(tau)
 
     def finish(self, bodies: np.ndarray) -> np.ndarray:
-        self.bodies = np.array(bodies, dtype=float)
+        # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
+        # step, which the next begin() may move kinematically.
+        self.bodies = np.asarray(bodies, dtype=float)
         self._set_spheres(self.bodies)
         self.sim.end_step()
         self.substeps_total += self.n_sub

@@ -3,13 +3,12 @@ by side (MPI MPMD) with thread and binding settings that suit a small machine.""
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 from sphdem import scene as scene_mod
 from sphdem.cli import overrides_from
-from sphdem.yade.launcher import build_command, mpi_env
+from sphdem.yade.launcher import build_command, mpi_env, run_job
 
 REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
@@ -50,8 +49,8 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     env = coupled_environment(scene["dem"]["threads"])
     env["SPHDEM_FLUID_OUT"] = str(out)  # where the fluid side writes the liquid's reach (sphdem/reach.py)
     print("[sphdem] " + " ".join(cmd), flush=True)
-    try:
-        return subprocess.run(cmd, env=env, timeout=timeout_s, cwd=REPO).returncode
-    except subprocess.TimeoutExpired:
+    rc = run_job(cmd, env=env, cwd=REPO, timeout_s=timeout_s)
+    if rc is None:  # mpirun, YADE and the fluid program were all stopped
         print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
         return 124
+    return rc

@@ -335,8 +335,9 @@ def validate(raw: dict) -> dict:
     return s
 
 
-def load(path: str | Path, overrides: dict | None = None) -> dict:
-    """Reads and validates a scene file; `overrides` maps dotted keys ('liquid.particle_spacing') to values."""
+def read_raw(path: str | Path, overrides: dict | None = None) -> dict:
+    """A scene file as written, with `overrides` (dotted keys, 'liquid.particle_spacing') applied; not
+    validated (see load)."""
     path = Path(path)
     try:
         raw = json.loads(path.read_text())
@@ -346,6 +347,12 @@ def load(path: str | Path, overrides: dict | None = None) -> dict:
         raise SceneError(f"scene file {path} is not valid JSON: {err}") from None
     for dotted, value in (overrides or {}).items():
         set_dotted(raw, dotted, value)
+    return raw
+
+
+def load(path: str | Path, overrides: dict | None = None) -> dict:
+    """Reads and validates a scene file; `overrides` maps dotted keys ('liquid.particle_spacing') to values."""
+    raw = read_raw(path, overrides)
     if raw.get("mixer") is not None:
         from sphdem.mixer.scene_section import expand  # the mixer derives walls, liquid and solids
         raw = expand(raw)

@@ -20,7 +20,7 @@ import numpy as np
 from sphdem import scene as scene_mod
 from sphdem.liggghts import instance, script
 from sphdem.liggghts.liquid import largest_overlap
-from sphdem.mixer.filling import fill_positions
+from sphdem.mixer.filling import bed_at_rest, fill_positions
 from sphdem.mixer.geometry import MixerGeometry
 
 
@@ -58,7 +58,7 @@ def fill(scene: dict, out: Path) -> int:
             v = np.linalg.norm(atoms[:, 4:7], axis=1)
             if not np.all(np.isfinite(v)):
                 verdict = "unstable"
-            elif lmp.time > 0.1 and np.percentile(v, 99) < m["fill_rest_speed"]:
+            elif bed_at_rest(lmp.time, v, m):
                 verdict = "rest"
             if time.perf_counter() - last_log > 10:
                 log(f"t = {lmp.time:.3g} s, v_max = {v.max():.3g} m/s, v_99% = {np.percentile(v, 99):.3g} m/s, "

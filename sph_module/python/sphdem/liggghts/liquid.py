@@ -34,9 +34,7 @@ def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None, blade_angle: 
         rho = np.hypot(x[:, 0] - geo.axis_center[0], x[:, 1] - geo.axis_center[1])
         depth = max(depth, float(np.max(rho + r - geo.vessel_radius)))
         if blade_angle is not None:
-            for centre, axes, half in geo.blade_frames(blade_angle):
-                q = np.abs((x - centre) @ axes) - np.array([half[0], half[1], 0.0])
-                depth = max(depth, float(np.max(r - np.linalg.norm(np.maximum(q, 0.0), axis=1))))
+            depth = max(depth, float(np.max(r - geo.distance_to_blades(x, blade_angle, mid_plane=True))))
     return depth
 
 

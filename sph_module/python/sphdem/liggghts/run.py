@@ -10,8 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -21,7 +19,7 @@ from sphdem import scene as scene_mod
 from sphdem.liggghts import script
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.solids import sphere_list
-from sphdem.yade.launcher import mpi_env
+from sphdem.yade.launcher import mpi_env, run_job
 
 REPO = Path(__file__).resolve().parents[4]
 
@@ -44,22 +42,11 @@ def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
     if ranks > 1:
         cmd = ["mpirun", "-np", str(ranks), "--bind-to", "none", *cmd]
     log(" ".join(cmd))
-    # Its own session, so a timeout stops mpirun and every rank (SIGTERM, then SIGKILL), not mpirun alone.
-    proc = subprocess.Popen(cmd, env=environment(), cwd=REPO, start_new_session=True)
-    try:
-        return proc.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            try:
-                os.killpg(proc.pid, sig)
-                proc.wait(timeout=5.0)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-            except ProcessLookupError:
-                break
+    rc = run_job(cmd, env=environment(), cwd=REPO, timeout_s=timeout_s)
+    if rc is None:
         print(f"[sphdem] LIGGGHTS run stopped after {timeout_s} s (wall-clock limit)", file=sys.stderr)
         return 124
+    return rc
 
 
 def steps_for(t: float, dt: float) -> int:
@@ -77,7 +64,7 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
             centres, radii, types = bed["centres"], bed["radii"], bed["species"].astype(int) + 1
         n_types, contact = 2, scene["dem"]["contact"]
         lo, hi = scene["domain"]["lo"], scene["domain"]["hi"]
-        text = [script.header(lo, hi, n_types, 0.25 * 2 * float(radii.max()), data),
+        text = [script.header(lo, hi, n_types, 0.5 * float(radii.max()), data),
                 script.contact_lines(contact, n_types),
                 script.mixer_walls(m, out.with_suffix(".blades.stl"), moving=True, dt=dt),
                 script.motion_lines(scene["gravity"], dt)]
@@ -145,11 +132,8 @@ def add_blade_check(out: Path, scene: dict) -> None:
 
 
 def resolved_scene_file(scene_path: Path, sets: dict, out: Path) -> Path:
-    raw = json.loads(Path(scene_path).read_text())
-    for dotted, value in sets.items():
-        scene_mod.set_dotted(raw, dotted, value)
     path = out.with_suffix(".scene.json")
-    path.write_text(json.dumps(raw, indent=1))
+    path.write_text(json.dumps(scene_mod.read_raw(scene_path, sets), indent=1))
     return path
 
 

@@ -59,6 +59,11 @@ def run_fill(resolved_scene: Path, packing: Path, key: str, threads: int) -> Non
     result = subprocess.run(cmd, cwd=REPO, stdout=subprocess.DEVNULL)
     if result.returncode != 0 or not packing.exists():
         raise RuntimeError(f"the fill failed (exit {result.returncode}); see its [mixer-fill] lines above")
+    stamp_fill_key(packing, key)
+
+
+def stamp_fill_key(packing: Path, key: str) -> None:
+    """Records the fill parameters' key in the packing, so a later run knows whether it may reuse it."""
     with np.load(packing) as data:
         arrays = {k: data[k] for k in data.files}
     np.savez(packing, **arrays, fill_key=key)
@@ -80,9 +85,7 @@ def run_fill_liggghts(resolved_scene: Path, packing: Path, key: str, ranks: int)
     if launch(["sphdem.liggghts.fill", str(resolved_scene), "--out", str(packing)], ranks, None) != 0 \
             or not packing.exists():
         raise RuntimeError("the LIGGGHTS fill failed; see its [mixer-fill] lines above")
-    with np.load(packing) as data:
-        arrays = {k: data[k] for k in data.files}
-    np.savez(packing, **arrays, fill_key=key)
+    stamp_fill_key(packing, key)
 
 
 def time_split(out: Path, stats: dict) -> str:
@@ -104,9 +107,7 @@ def time_split(out: Path, stats: dict) -> str:
 
 def resolved_scene(scene_path: Path, sets: dict, packing: Path, resolved_path: Path) -> dict:
     """Writes the scene both sides read (overrides applied, packing file named); returns it validated."""
-    raw = json.loads(Path(scene_path).read_text())
-    for dotted, value in sets.items():
-        scene_mod.set_dotted(raw, dotted, value)
+    raw = scene_mod.read_raw(scene_path, sets)
     if raw.get("mixer") is None:
         raise scene_mod.SceneError(f"{scene_path} has no 'mixer' section: run it with `sphdem coupled` or `sphdem run`")
     raw["mixer"]["packing_file"] = str(packing)

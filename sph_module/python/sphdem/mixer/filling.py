@@ -11,6 +11,13 @@ from sphdem.mixer.geometry import MixerGeometry
 from sphdem.scene import SceneError
 
 
+def bed_at_rest(t: float, speeds: np.ndarray, m: dict) -> bool:
+    """The fill's rest criterion, for either DEM: after 0.1 s (the solids start at rest and must fall
+    first), 99 % of them slower than mixer.fill_rest_speed [m/s]; single rattlers on the surface keep
+    v_max up long after the bed itself has stopped moving."""
+    return t > 0.1 and float(np.percentile(speeds, 99)) < m["fill_rest_speed"]
+
+
 def fill_positions(m: dict, geo: MixerGeometry) -> tuple[np.ndarray, np.ndarray]:
     """(centres (N, 3) [m], species (N,) int8) of mixer.solid_count solids, lowest layers first."""
     d = m["solid_diameter"]

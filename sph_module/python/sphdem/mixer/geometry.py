@@ -81,11 +81,14 @@ class MixerGeometry:
             out.append([centre - a - b, centre + a - b, centre + a + b, centre - a + b])
         return np.array(out)
 
-    def distance_to_blades(self, points: np.ndarray, theta: float) -> np.ndarray:
-        """Distance of each point to the nearest blade box (< 0 inside) [m]."""
+    def distance_to_blades(self, points: np.ndarray, theta: float, mid_plane: bool = False) -> np.ndarray:
+        """Distance of each point to the nearest blade box (< 0 inside) [m]; with mid_plane, to the nearest
+        plate's mid-plane rectangle (zero thickness: the DEM's facets or mesh), never negative."""
         points = np.atleast_2d(points)
         best = np.full(len(points), np.inf)
         for centre, axes, half in self.blade_frames(theta):
+            if mid_plane:
+                half = np.array([half[0], half[1], 0.0])
             q = np.abs((points - centre) @ axes) - half
             outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
             best = np.minimum(best, outside + np.minimum(q.max(axis=1), 0.0))

@@ -115,7 +115,7 @@ def _descendants(pid):
     return out
 
 
-def _kill_job(proc):
+def kill_job(proc):
     """Stop the mpirun we started and every process below it; returns (stdout, stderr, pids)."""
     job = _descendants(proc.pid) if os.path.isdir("/proc") else []
     out, err = "", ""
@@ -139,6 +139,18 @@ def _kill_job(proc):
         if not any(os.path.exists("/proc/%d" % p) for p in job):
             break
     return out or "", err or "", [proc.pid] + job
+
+
+def run_job(cmd, *, env, cwd, timeout_s=None):
+    """Runs an MPI job (or any command) in its own session with its output on ours; returns its exit code,
+    or None when it ran past `timeout_s` and was stopped with everything below it (kill_job), so no rank
+    is left running."""
+    proc = subprocess.Popen(cmd, env=env, cwd=cwd, start_new_session=True)
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        kill_job(proc)
+        return None
 
 
 def run_coupled(yade_script, fluid_cmd, yade_args=(), *, timeout_s=300.0, check=True, cwd=None,
@@ -166,7 +178,7 @@ def run_coupled(yade_script, fluid_cmd, yade_args=(), *, timeout_s=300.0, check=
         out, err = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
         timed_out = True
-        out, err, killed = _kill_job(proc)
+        out, err, killed = kill_job(proc)
     result = RunResult(cmd, proc.returncode, out or "", err or "", time.monotonic() - t0,
                        timed_out, {"killed_pids": killed} if timed_out else {})
     if timed_out:
