@@ -3,6 +3,7 @@
 #
 #   Started by `python3 -m sphdem coupled SCENE.json` (never by hand: it needs the fluid peer).
 #   Arguments: SCENE.json [--set key=value ...] (the same overrides the fluid side got)
+#   Environment: SPHDEM_FLUID_OUT (the result file), SPHDEM_RESTART_DEM (a save to continue from)
 import json
 import math
 import os
@@ -10,10 +11,10 @@ import sys
 
 import numpy as np
 
-from sphdem import scene as scene_mod
+from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.solids import sphere_list
-from sphdem.yade import attach
+from sphdem.yade import attach, dem_checkpoint
 
 from yade import O, utils
 from yade.wrapper import (ForceResetter, FrictMat, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,
@@ -35,25 +36,32 @@ except Exception as err:  # the fluid side validates the same scene; stop both w
     attach.abort(f"coupled_scene.py: {err}")
 
 solid = scene["solids"]
-material = O.materials.append(FrictMat(density=solid["density"], young=1e7, poisson=0.3, frictionAngle=math.atan(0.5)))
-ids = [O.bodies.append(utils.sphere(tuple(c), r, material=material, fixed=solid["fixed"]))
-       for c, r in zip(centres.tolist(), radii.tolist())]
-O.engines = [
-    ForceResetter(),
-    InsertionSortCollider([Bo1_Sphere_Aabb()]),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
-                    [Law2_ScGeom_FrictPhys_CundallStrack()]),
-    NewtonIntegrator(gravity=tuple(scene["gravity"]), damping=0.0, label="newton"),
-]
-O.dt = scene["dem"]["dt"]
+out = os.environ.get("SPHDEM_FLUID_OUT")  # the result file; checkpoints sit next to it
+restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupled_checkpoint.py)
+if restart:
+    ids = dem_checkpoint.load(restart)["ids"]
+    print(f"[yade] restarted from {restart} at t = {O.time:.6g} s, iteration {O.iter}", file=sys.stderr, flush=True)
+else:
+    material = O.materials.append(FrictMat(density=solid["density"], young=1e7, poisson=0.3,
+                                           frictionAngle=math.atan(0.5)))
+    ids = [O.bodies.append(utils.sphere(tuple(c), r, material=material, fixed=solid["fixed"]))
+           for c, r in zip(centres.tolist(), radii.tolist())]
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb()]),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                        [Law2_ScGeom_FrictPhys_CundallStrack()]),
+        NewtonIntegrator(gravity=tuple(scene["gravity"]), damping=0.0, label="newton"),
+    ]
+    O.dt = scene["dem"]["dt"]
 attach.couple(ids)
-steps = int(math.ceil(scene["time"]["end"] / O.dt - 1e-9))
+steps = coupled_checkpoint.total_steps(scene)
 print(f"[yade] {len(ids)} spheres ({'fixed' if solid['fixed'] else 'free'}), dt = {O.dt:.4g} s, {steps} steps",
       file=sys.stderr, flush=True)
 # Step from this (the main) thread: O.run(n, True) would leave it busy-waiting for the simulation
 # thread, one more spinning thread on a machine that has two cores for YADE and the fluid together.
-held = solid["release_time"] > 0 and not solid["fixed"]
-if held:
+held = solid["release_time"] > 0 and not solid["fixed"] and O.time < solid["release_time"] - 0.5 * O.dt
+if held and not restart:  # a loaded scene keeps its blocked DOFs
     for i in ids:
         O.bodies[i].state.blockedDOFs = "xyzXYZ"
 # Only spheres within reach of the liquid are exchanged, when the scene asks for it; the fluid side
@@ -62,10 +70,10 @@ reach_steps = scene["coupling"]["reach_update_steps"]
 reach_file = None
 if reach_steps:
     from sphdem.reach import spheres_in_reach
-    out_arg = os.environ.get("SPHDEM_FLUID_OUT")
-    reach_file = out_arg + ".reach.npz" if out_arg else None
+    reach_file = out + ".reach.npz" if out else None
 ids_array = np.array(ids)
-for step in range(steps):
+while O.iter < steps:
+    step = O.iter
     if reach_file and step % reach_steps == 0 and step > 0:
         mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids]))
         if mask is not None:
@@ -76,4 +84,7 @@ for step in range(steps):
         held = False
         print(f"[yade] spheres released at t = {O.time:.4g} s", file=sys.stderr, flush=True)
     O.step()
+    if out and coupled_checkpoint.due(scene, O.iter):
+        dem_checkpoint.save(out, O.iter, {"ids": ids})
+        attach.couple(ids)  # the save is reloaded: a new scene, new engines
 attach.finish()

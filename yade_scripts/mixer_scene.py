@@ -9,14 +9,13 @@ import os
 import sys
 import time
 
-
-from sphdem import scene as scene_mod
+from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.mixer import yade_build
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
-from sphdem.yade import attach
+from sphdem.yade import attach, dem_checkpoint
 
 from yade import O
 
@@ -35,39 +34,61 @@ except Exception as err:
 
 geo = MixerGeometry.from_scene(m)
 schedule = BladeSchedule.from_scene(m)
-material = yade_build.contact_material(contact, scene["solids"]["density"])
-_, blades = yade_build.add_walls(geo, m, material)
-ids = yade_build.add_solids(bed["centres"], bed["radii"], material, m["solid_rotation"])
-yade_build.set_engines(scene["gravity"], 0.0, blades, geo.axis_point)
-O.dt = scene["dem"]["dt"]
+out = os.environ.get("SPHDEM_FLUID_OUT")  # the result file; checkpoints and statistics sit next to it
+restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupled_checkpoint.py)
+if restart:
+    state = dem_checkpoint.load(restart)
+    ids, blades, max_overlap, wall_before = state["ids"], state["blades"], state["max_overlap"], state["wall"]
+    seconds_before = state["engine_seconds"]
+    print(f"[yade] restarted from {restart} at t = {O.time:.6g} s, iteration {O.iter}", file=sys.stderr, flush=True)
+else:
+    material = yade_build.contact_material(contact, scene["solids"]["density"])
+    _, blades = yade_build.add_walls(geo, m, material)
+    ids = yade_build.add_solids(bed["centres"], bed["radii"], material, m["solid_rotation"])
+    yade_build.set_engines(scene["gravity"], 0.0, blades, geo.axis_point)
+    O.dt = scene["dem"]["dt"]
+    max_overlap, wall_before, seconds_before = 0.0, 0.0, {}
 attach.couple(ids)
 rotation = [e for e in O.engines if e.label == "blades"][0]
-steps = int(math.ceil(scene["time"]["end"] / O.dt - 1e-9))
+steps = coupled_checkpoint.total_steps(scene)
 for note in contact["notes"]:
     print(f"[yade] {note}", file=sys.stderr, flush=True)
 print(f"[yade] mixer: {len(ids)} solids, {len(blades) // 2} blades, dt = {O.dt:.4g} s, {steps} steps",
       file=sys.stderr, flush=True)
 O.timingEnabled = True
+
+
+def engine_seconds():
+    """Wall time per engine [s] since the start, over the segments between checkpoint reloads."""
+    out = dict(seconds_before)
+    for e in O.engines:
+        name = e.label or type(e).__name__
+        out[name] = out.get(name, 0.0) + e.execTime * 1e-9
+    return out
+
+
 overlap_every = max(1, int(round(0.05 / O.dt)))
-max_overlap, start = 0.0, time.perf_counter()
-for step in range(steps):
+start = time.perf_counter()
+while O.iter < steps:
     # The engine turns the blades by omega dt within this step: omega at the step's middle makes the sum
     # over steps the schedule's integral (exact on the ramp and the plateau).
     rotation.angularVelocity = schedule.angular_velocity(O.time + 0.5 * O.dt)
     O.step()
-    if step % overlap_every == 0:
+    if (O.iter - 1) % overlap_every == 0:
         max_overlap = max(max_overlap, yade_build.max_overlap(0.5 * m["solid_diameter"]))
-wall = time.perf_counter() - start
+    if out and coupled_checkpoint.due(scene, O.iter):
+        seconds_before = engine_seconds()
+        dem_checkpoint.save(out, O.iter, {"ids": ids, "blades": blades, "max_overlap": max_overlap,
+                                          "wall": wall_before + time.perf_counter() - start,
+                                          "engine_seconds": seconds_before})
+        attach.couple(ids)  # the save is reloaded: a new scene, new engines
+        rotation = [e for e in O.engines if e.label == "blades"][0]
+wall = wall_before + time.perf_counter() - start
 angle_error = math.remainder(yade_build.blade_angle(blades[0], math.radians(m["initial_angle_deg"]))
                              - schedule.angle(O.time), 2 * math.pi)
-engine_seconds = {}
-for e in O.engines:
-    name = e.label or type(e).__name__
-    engine_seconds[name] = engine_seconds.get(name, 0.0) + e.execTime * 1e-9
-out = os.environ.get("SPHDEM_FLUID_OUT")
 if out:
     with open(out + ".dem.json", "w") as f:
-        json.dump({"steps": O.iter, "time": O.time, "wall_seconds": wall, "engine_seconds": engine_seconds,
+        json.dump({"steps": O.iter, "time": O.time, "wall_seconds": wall, "engine_seconds": engine_seconds(),
                    "max_overlap_fraction": max_overlap, "blade_angle_error_rad": angle_error,
                    "solids": len(ids), "dt": O.dt}, f, indent=1)
 print(f"[yade] done: {O.iter} steps in {wall:.1f} s; largest overlap {100 * max_overlap:.3g} % of d; blade angle "

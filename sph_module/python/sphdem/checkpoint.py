@@ -6,6 +6,9 @@ with more within the round-off by which two multi-threaded runs differ anyway (t
 scheduled dynamically; ~1e-15 m after 0.12 s of dam break). Before writing, the run sorts its particles and rebuilds its neighbour list (as a Simulation
 built from the saved arrays does), and the accelerations, densities, pressures and the viscous velocity
 estimate are restored, not recomputed. The result file is cut back to what it held at the checkpoint.
+
+Coupled runs (sphdem/coupled_checkpoint.py) store their sphere states and forces as `extra` arrays next
+to the liquid's, and rebuild the moving blade walls with `extra_walls`.
 """
 from __future__ import annotations
 
@@ -26,7 +29,9 @@ def default_path(result_path: Path) -> Path:
     return Path(str(result_path) + ".checkpoint.h5")
 
 
-def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict) -> None:
+def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict,
+          extra: dict | None = None) -> None:
+    """Writes the checkpoint atomically; `extra`: more named arrays to keep (read back by read())."""
     sim.rebuild_neighbours()
     tmp = Path(str(path) + ".tmp")
     with h5py.File(tmp, "w") as f:
@@ -36,11 +41,16 @@ def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict)
         f.attrs["counters"] = json.dumps(counters)
         for name in STATE:
             f.create_dataset(name, data=np.asarray(getattr(sim, name)))
+        for name, data in (extra or {}).items():
+            f.create_dataset(f"extra/{name}", data=np.asarray(data))
     os.replace(tmp, path)
 
 
-def read(path: Path, scene: dict):
-    """(Simulation at the checkpoint, particles dict, counters). Refuses a checkpoint of another scene."""
+def read(path: Path, scene: dict, extra_walls=(), with_extra: bool = False, attach=None):
+    """(Simulation at the checkpoint, particles dict, counters[, extra arrays]). Refuses a checkpoint of
+    another scene. `extra_walls`: the walls the run added to the scene's (make_config). `attach(sim,
+    extra)`: adds the run's external terms (a coupling) before the saved rates are restored, since adding
+    a term recomputes them."""
     path = Path(path)
     if not path.exists():
         raise _core.ParameterError(f"no checkpoint to restart from: {path} does not exist")
@@ -54,10 +64,13 @@ def read(path: Path, scene: dict):
         clock = (float(f.attrs["time"]), float(f.attrs["dt"]), int(f.attrs["steps"]))
         h = float(f.attrs["smoothing_length"])
         counters = json.loads(f.attrs["counters"])
+        extra = {name: f["extra"][name][()] for name in f["extra"]} if "extra" in f else {}
     particles = {k: data[k] for k in ("position", "velocity", "mass", "kind", "id")} | {"smoothing_length": h}
     sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"], particles["kind"],
-                           particles["id"], make_config(scene, particles))
+                           particles["id"], make_config(scene, particles, extra_walls))
+    if attach is not None:
+        attach(sim, extra)
     for name in ("acceleration", "density", "pressure", "viscous_velocity"):
         np.asarray(getattr(sim, name))[...] = data[name]
     sim.restore_clock(*clock)
-    return sim, particles, counters
+    return (sim, particles, counters, extra) if with_extra else (sim, particles, counters)

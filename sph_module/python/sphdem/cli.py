@@ -74,6 +74,8 @@ def main(argv=None) -> int:
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", type=Path, required=True, help="HDF5 output of the fluid side")
     cp.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
+    cp.add_argument("--restart", action="store_true", help="continue an interrupted run from its newest checkpoints "
+                                                           "(output.checkpoint_interval; YADE backend)")
     add_backend_options(cp)
     mx = sub.add_parser("mixer", help="the default experiment: high-shear mixer (fill, coupled YADE + SPH run, plots)")
     mx.add_argument("scene", type=Path, nargs="?", default=MIXER_SCENE)
@@ -81,6 +83,8 @@ def main(argv=None) -> int:
     mx.add_argument("--out", type=Path, default=Path("out/mixer.h5"), help="HDF5 result (default out/mixer.h5)")
     mx.add_argument("--timeout", type=float, default=None, help="wall-clock limit of the coupled run [s]")
     mx.add_argument("--no-plots", action="store_true")
+    mx.add_argument("--restart", action="store_true", help="continue an interrupted run from its newest checkpoints "
+                                                           "(output.checkpoint_interval; YADE backend)")
     add_backend_options(mx)
     sub.add_parser("liggghts", help="run a LIGGGHTS input script with the sphdem/coupling fix style "
                                     "(`sphdem liggghts SCRIPT.in --help`)")
@@ -120,9 +124,10 @@ def main(argv=None) -> int:
         if args.command == "coupled":
             if args.dem == "liggghts":
                 from sphdem.liggghts.run import run_coupled
-                return run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks, args.timeout)
+                return run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks, args.timeout,
+                                   restart=args.restart)
             from sphdem.coupled_run import run_coupled_scene
-            return run_coupled_scene(args.scene, args.out, args.set, args.timeout)
+            return run_coupled_scene(args.scene, args.out, args.set, args.timeout, restart=args.restart)
         if args.command == "study":
             from sphdem.study import run_study
             return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout)
@@ -130,7 +135,7 @@ def main(argv=None) -> int:
             from sphdem.mixer.experiment import run_mixer
             try:
                 return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots,
-                                 dem=args.dem, ranks=args.ranks)
+                                 dem=args.dem, ranks=args.ranks, restart=args.restart)
             except RuntimeError as err:  # the fill failed; YADE printed why above
                 print(f"sphdem: error: {err}", file=sys.stderr)
                 return 3

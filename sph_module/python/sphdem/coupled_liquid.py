@@ -20,6 +20,7 @@ import time as wallclock
 
 import numpy as np
 
+from sphdem import checkpoint
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
@@ -33,8 +34,11 @@ def log(msg: str) -> None:
 class CoupledRecorder:
     """Sphere states and coupling forces at every series sample, next to the liquid's HDF5 series."""
 
-    def __init__(self, result_file: ResultFile, n_spheres: int, max_tracked: int = 100):
+    def __init__(self, result_file: ResultFile, n_spheres: int, max_tracked: int = 100, resume: bool = False):
         self.f = result_file.f
+        if resume:  # a restarted run appends to the group it had
+            self.n = int(self.f["coupled"].attrs["tracked_spheres"])
+            return
         self.n = min(n_spheres, max_tracked)  # the first spheres of the list are tracked
         g = self.f.create_group("coupled")
         g.attrs["tracked_spheres"] = self.n
@@ -57,17 +61,27 @@ class CoupledRecorder:
 
 
 class CoupledLiquid:
-    def __init__(self, scene: dict, out_path: str, backend: str):
+    def __init__(self, scene: dict, out_path: str, backend: str, restart_from: str | None = None):
+        """`restart_from`: a liquid checkpoint of this scene (sphdem/coupled_checkpoint.py); the run then
+        continues from it, appending to its result file cut back to the checkpoint."""
         self.scene = scene
-        self.sim, particles = make_simulation(scene, blade_walls(scene) if scene["mixer"] is not None else ())
-        self.coupling, values = make_coupling(scene, self.sim)
+        extra_walls = blade_walls(scene) if scene["mixer"] is not None else ()
+        saved = None
+        if restart_from:
+            self.sim, particles, counters, arrays = checkpoint.read(restart_from, scene, extra_walls, with_extra=True,
+                                                                    attach=self._attach_at_checkpoint)
+            saved = (counters, arrays)
+            values = self.coupling_values
+        else:
+            self.sim, particles = make_simulation(scene, extra_walls)
+            self.coupling, values = make_coupling(scene, self.sim)
         log(f"{int((particles['kind'] == 0).sum())} liquid particles; k_visc = {values['viscous_multiplier']} "
             f"({values['viscous_multiplier_source']}), C = {values['darcy_constant']} m^2 "
             f"({values['darcy_constant_source']}); DEM backend {backend}")
-        self.result_file = ResultFile(out_path, scene, particles, self.sim)
+        self.result_file = ResultFile(out_path, scene, particles, self.sim, resume=saved[0]["resume"] if saved else None)
         self.result_file.f.attrs["coupling"] = str(values)
         self.result_file.f.attrs["dem_backend"] = backend
-        self.side = (MixerFluidSide(scene, self.sim, self.result_file, len(scene["walls"]))
+        self.side = (MixerFluidSide(scene, self.sim, self.result_file, len(scene["walls"]), resume=bool(saved))
                      if scene["mixer"] is not None else None)
         # Sub-steps keep the automatic safety margin C / 0.3, and at least 10 % below the limit: the limit
         # is taken once per DEM step and may fall during its sub-steps (at C = 0.3 they would sit on it).
@@ -77,13 +91,14 @@ class CoupledLiquid:
         self.next_series = self.next_snap = 0.0
         self.bodies = self.forces = self.recorder = None
         self.n_sub = 1
-        self.liquid_mask = np.asarray(self.sim.kind) == 0
-        self.reach = 2 * self.sim.config.fluid.smoothing_length * (1 + 1e-9)  # the kernel support [m]
-        self.periodic = any(scene["domain"]["periodic"])
+        self._init_reach()
         self.selected = None
         self.dem_dt = float("nan")
         self.substeps_total = self.exchanged_total = self.exchanges = 0
+        self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
         self.start_wall = self.last_progress = wallclock.perf_counter()
+        if saved:
+            self._restore(*saved)
 
     def start(self, bodies: np.ndarray) -> np.ndarray:
         """The first spheres (no step): liquid rates with them, and the forces on them."""
@@ -93,6 +108,52 @@ class CoupledLiquid:
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies))
         self.start_wall = self.last_progress = wallclock.perf_counter()
         return self._forces()
+
+    def _init_reach(self) -> None:
+        self.liquid_mask = np.asarray(self.sim.kind) == 0
+        self.reach = 2 * self.sim.config.fluid.smoothing_length * (1 + 1e-9)  # the kernel support [m]
+        self.periodic = any(self.scene["domain"]["periodic"])
+
+    def _attach_at_checkpoint(self, sim, arrays: dict) -> None:
+        """The coupling of a restarted liquid, with the spheres of the checkpoint, so the step bounds (and
+        with them the first step's sub-steps) are those the interrupted run had; checkpoint.read() then
+        restores the saved rates over the recomputed ones."""
+        self.sim = sim
+        self.coupling, self.coupling_values = make_coupling(self.scene, sim)
+        self._init_reach()
+        self._set_spheres(arrays["bodies"])
+        sim.refresh_rates()
+
+    def write_checkpoint(self, path, dem_iter: int) -> None:
+        """The liquid's half of a coupled checkpoint, after the exchange whose DEM step ends at `dem_iter`."""
+        self.result_file.f.flush()  # what the checkpoint counts is on disk before the checkpoint exists
+        groups = {"coupled": self.result_file.f["coupled"]["time"].shape[0]}
+        if self.side:
+            groups["mixer"] = self.side.group["time"].shape[0]
+        counters = {
+            "resume": {"series": self.result_file.n_series, "snapshots": self.result_file.n_snapshots,
+                       "groups": groups},
+            "dem_iter": dem_iter, "dem_dt": self.dem_dt, "n_sub": self.n_sub,
+            "next_series": self.next_series, "next_snap": self.next_snap,
+            "substeps_total": self.substeps_total, "exchanged_total": self.exchanged_total,
+            "exchanges": self.exchanges,
+            "wall_before": self.wall_before + wallclock.perf_counter() - self.start_wall,
+            "next_frame": self.side.next_frame if self.side else None,
+            "last_index": self.side.last_index if self.side else None}
+        checkpoint.write(path, self.sim, self.scene, self.sim.config.fluid.smoothing_length, counters,
+                         extra={"bodies": self.bodies, "forces": self.forces})
+
+    def _restore(self, counters: dict, arrays: dict) -> None:
+        for key in ("dem_dt", "n_sub", "next_series", "next_snap", "substeps_total", "exchanged_total",
+                    "exchanges", "wall_before"):
+            setattr(self, key, counters[key])
+        self.bodies, self.forces = arrays["bodies"], arrays["forces"]
+        self.recorder = CoupledRecorder(self.result_file, len(self.bodies), resume=True)
+        if self.side:
+            self.side.next_frame, self.side.last_index = counters["next_frame"], counters["last_index"]
+            self.side.move_blades(self.sim, self.sim.time)
+        log(f"restarted from the checkpoint at t = {self.sim.time:.6g} s (DEM iteration {counters['dem_iter']}), "
+            f"liquid step {self.sim.step_count}")
 
     def begin(self, dem_dt: float) -> None:
         sim, side = self.sim, self.side
@@ -139,7 +200,7 @@ class CoupledLiquid:
 
     def close(self, status: str, message: str, attrs: dict | None = None) -> float:
         """Final snapshot and frame, run status; returns the wall time of the coupled loop [s]."""
-        wall = wallclock.perf_counter() - self.start_wall
+        wall = self.wall_before + wallclock.perf_counter() - self.start_wall
         f = self.result_file
         f.snapshot(self.sim)
         if self.side and status == "completed" and self.bodies is not None:

@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from sphdem import scene as scene_mod
+from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.yade.launcher import build_command, mpi_env, run_job
 
@@ -20,20 +20,26 @@ def coupled_environment(dem_threads: int) -> dict:
     `-x NAME=VALUE` form did not reach the ranks of the MPMD job in Open MPI 4.1.4 here). The fluid
     program uses one OpenMP thread when YADE runs with two, so that the two processes never ask for
     more cores than the machine has (oversubscription slows coupled runs 100-fold), and both wait
-    passively."""
-    return mpi_env(extra={"OMP_NUM_THREADS": "1" if dem_threads > 1 else str(max(1, (os.cpu_count() or 2) - 1)),
-                          "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+    passively. An OMP_NUM_THREADS the user set is kept (a restart must use the interrupted run's count to
+    continue bit for bit)."""
+    threads = os.environ.get("OMP_NUM_THREADS") or ("1" if dem_threads > 1 else str(max(1, (os.cpu_count() or 2) - 1)))
+    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
 
 
 def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: int,
-                    silence_timeout: float = 60.0, yade_script: Path = YADE_SCRIPT) -> list[str]:
+                    silence_timeout: float = 60.0, yade_script: Path = YADE_SCRIPT,
+                    liquid_checkpoint: Path | None = None) -> list[str]:
     set_args = [a for s in sets for a in ("--set", s)]
     fluid = [sys.executable, "-m", "sphdem.yade.fluid", str(scene_path), "--out", str(out),
              "--silence-timeout", str(silence_timeout), *set_args]
+    if liquid_checkpoint:
+        fluid += ["--restart", str(liquid_checkpoint)]
     return build_command(yade_script, fluid, [str(scene_path), *set_args], yade_threads=dem_threads)
 
 
-def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None) -> int:
+def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
+                      restart: bool = False) -> int:
+    """Runs the coupled scene; `restart` continues an interrupted run from its newest checkpoint pair."""
     # Both programs run in the repository; paths the user gave relative to where they are must not
     # change meaning there.
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
@@ -43,11 +49,25 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
                                    "`sphdem run` instead")
     if scene["dem"]["dt"] is None:
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    if scene["output"]["checkpoint_interval"] and scene["coupling"]["reach_update_steps"]:
+        raise scene_mod.SceneError("output.checkpoint_interval > 0 cannot be combined with "
+                                   "coupling.reach_update_steps > 0 in a YADE-coupled run (the exchanged list "
+                                   "follows a file the two programs share, which a checkpoint does not hold); "
+                                   "set one of them to 0")
     out.parent.mkdir(parents=True, exist_ok=True)
     script = MIXER_YADE_SCRIPT if scene["mixer"] is not None else YADE_SCRIPT
-    cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"], yade_script=script)
     env = coupled_environment(scene["dem"]["threads"])
-    env["SPHDEM_FLUID_OUT"] = str(out)  # where the fluid side writes the liquid's reach (sphdem/reach.py)
+    env["SPHDEM_FLUID_OUT"] = str(out)  # the liquid's reach (sphdem/reach.py), checkpoints, DEM statistics
+    liquid_checkpoint = None
+    if restart:
+        dem_iter, liquid_checkpoint, dem_save = coupled_checkpoint.latest_pair(out)
+        env["SPHDEM_RESTART_DEM"] = str(dem_save)
+        print(f"[sphdem] restarting from the checkpoints of DEM iteration {dem_iter}: {liquid_checkpoint.name}, "
+              f"{dem_save.name}", flush=True)
+    else:
+        coupled_checkpoint.remove_all(out)
+    cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"], yade_script=script,
+                          liquid_checkpoint=liquid_checkpoint)
     print("[sphdem] " + " ".join(cmd), flush=True)
     rc = run_job(cmd, env=env, cwd=REPO, timeout_s=timeout_s)
     if rc is None:  # mpirun, YADE and the fluid program were all stopped

@@ -33,8 +33,9 @@ def append_row(dataset, value) -> None:
 
 class ResultFile:
     def __init__(self, path, scene: dict, particles: dict, sim, resume: dict | None = None):
-        """A new result file; with `resume` ({'series': n, 'snapshots': n} of a checkpoint), the existing
-        file cut back to those counts (a restarted run rewrites what came after its checkpoint)."""
+        """A new result file; with `resume` ({'series': n, 'snapshots': n, 'groups': {name: rows}} of a
+        checkpoint), the existing file cut back to those counts (a restarted run rewrites what came after
+        its checkpoint)."""
         self.path = str(path)
         if resume is not None:
             self.f = h5py.File(self.path, "a")
@@ -44,6 +45,11 @@ class ResultFile:
             for name in list(self.f["snapshots"]):
                 if int(name) >= resume["snapshots"]:
                     del self.f["snapshots"][name]
+            # Groups of coupled runs (/coupled, /mixer): their extendible datasets, one row per sample.
+            for group, rows in resume.get("groups", {}).items():
+                for ds in self.f[group].values():
+                    if isinstance(ds, h5py.Dataset) and ds.maxshape and ds.maxshape[0] is None:
+                        ds.resize((rows,) + ds.shape[1:])
             if "last_good" in self.f:
                 del self.f["last_good"]
             self.n_snapshots = resume["snapshots"]

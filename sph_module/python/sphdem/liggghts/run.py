@@ -137,7 +137,8 @@ def resolved_scene_file(scene_path: Path, sets: dict, out: Path) -> Path:
     return path
 
 
-def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout_s: float | None = None) -> int:
+def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout_s: float | None = None,
+                restart: bool = False) -> int:
     """Generates and runs the coupled script; returns the exit code (0 completed, 2 error, 3 unstable)."""
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -145,6 +146,11 @@ def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout
     scene = scene_mod.load(resolved)
     if scene["dem"]["dt"] is None:
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    if restart or scene["output"]["checkpoint_interval"]:
+        # Not built for LIGGGHTS: its write_restart / read_restart would have to bring back the moving blade
+        # mesh and the fix's liquid at the same step, which nothing here does or tests. Refused, not ignored.
+        raise scene_mod.SceneError("coupled checkpoints and --restart need the YADE backend (--dem yade): "
+                                   "with LIGGGHTS set output.checkpoint_interval = 0")
     input_path = out.with_suffix(".in")
     input_path.write_text(coupled_script(scene, resolved, out))
     rc = launch(["sphdem", "liggghts", str(input_path), "--screen", str(out.with_suffix(".liggghts.screen"))],

@@ -145,7 +145,9 @@ def dem_statistics(out: Path) -> dict:
 
 
 def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
-              plots: bool = True, dem: str = "yade", ranks: int = 1) -> int:
+              plots: bool = True, dem: str = "yade", ranks: int = 1, restart: bool = False) -> int:
+    """Fill (or reuse the bed), coupled run, plots; `restart` continues an interrupted coupled run from its
+    newest checkpoints (the bed is the one it ran with: same fill key)."""
     from sphdem.coupled_run import run_coupled_scene
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -165,9 +167,9 @@ def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | N
     start = time.perf_counter()
     if dem == "liggghts":
         from sphdem.liggghts.run import run_coupled
-        rc = run_coupled(resolved_path, out, {}, ranks, timeout_s)
+        rc = run_coupled(resolved_path, out, {}, ranks, timeout_s, restart=restart)
     else:
-        rc = run_coupled_scene(resolved_path, out, [], timeout_s)
+        rc = run_coupled_scene(resolved_path, out, [], timeout_s, restart=restart)
     stats = dem_statistics(out)
     if not out.exists():
         return rc or 1

@@ -38,7 +38,8 @@ def blade_walls(scene: dict) -> list:
 
 
 class MixerFluidSide:
-    def __init__(self, scene: dict, sim, result_file, first_blade_wall: int):
+    def __init__(self, scene: dict, sim, result_file, first_blade_wall: int, resume: bool = False):
+        """`resume`: the result file already holds the /mixer group (a restarted run appends to it)."""
         self.m = scene["mixer"]
         self.geo = MixerGeometry.from_scene(self.m)
         self.schedule = BladeSchedule.from_scene(self.m)
@@ -51,6 +52,10 @@ class MixerFluidSide:
         self.next_frame = 0.0
         liquid = np.asarray(sim.kind) == 0
         self.n_liquid = int(liquid.sum())
+        self.last_index = float("nan")
+        if resume:
+            self.group = result_file.f["mixer"]
+            return
         fluid = scene["liquid"]
         g = result_file.f.create_group("mixer")
         g.attrs.update({"vessel_radius": self.geo.vessel_radius, "vessel_height": self.geo.vessel_height,
@@ -68,7 +73,6 @@ class MixerFluidSide:
         g.create_dataset("liquid_position", shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
                          dtype="f4", chunks=(1, max(1, self.n_liquid), 3))
         self.group = g
-        self.last_index = float("nan")
 
     def move_blades(self, sim, t: float) -> None:
         """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis."""

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem import _core, scene as scene_mod
+from sphdem import _core, coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.coupled_liquid import CoupledLiquid, log
 from sphdem.reach import cell_width, write_occupancy
@@ -30,13 +30,10 @@ def spheres_of(bodies: np.ndarray | None) -> np.ndarray | None:
     return None if bodies is None else np.column_stack([bodies[:, 0:6], bodies[:, 9]])
 
 
-def run(scene: dict, out_path: str, silence_timeout: float) -> int:
-    liquid = CoupledLiquid(scene, out_path, "yade")
+def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | None = None) -> int:
+    liquid = CoupledLiquid(scene, out_path, "yade", restart_from)
     sim = liquid.sim
     peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)
-    bodies = spheres_of(peer.receive_bodies())
-    if bodies is None:
-        raise RuntimeError("YADE terminated before the first exchange")
     reach_steps = scene["coupling"]["reach_update_steps"]
     reach_file = Path(str(out_path) + ".reach.npz")
     reach_file.unlink(missing_ok=True)  # a previous run's reach must not steer this one
@@ -45,9 +42,16 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
     def send(forces):
         peer.send_forces(np.hstack([forces, np.zeros_like(forces)]))  # torque ignored, as in the paper
 
-    send(liquid.start(bodies))
-    # Sending the DEM's own step as the fluid dt makes YADE exchange every DEM step (interval 1).
-    dem_dt = peer.exchange_time_step(scene["dem"]["dt"])
+    if restart_from:
+        # YADE, loaded from its save of the same step, goes straight on with the next step's exchange.
+        dem_dt = liquid.dem_dt
+    else:
+        bodies = spheres_of(peer.receive_bodies())
+        if bodies is None:
+            raise RuntimeError("YADE terminated before the first exchange")
+        send(liquid.start(bodies))
+        # Sending the DEM's own step as the fluid dt makes YADE exchange every DEM step (interval 1).
+        dem_dt = peer.exchange_time_step(scene["dem"]["dt"])
     status, message = "completed", ""
     try:
         while True:
@@ -58,6 +62,11 @@ def run(scene: dict, out_path: str, silence_timeout: float) -> int:
                 break
             send(liquid.finish(bodies))
             dem_dt = peer.exchange_time_step(dem_dt)
+            # YADE's step of this exchange ends at iteration `exchanges + 1`, where it saves (mixer_scene.py).
+            dem_iter = liquid.exchanges + 1
+            if coupled_checkpoint.due(scene, dem_iter):
+                liquid.write_checkpoint(coupled_checkpoint.liquid_path(out_path, dem_iter), dem_iter)
+                coupled_checkpoint.prune(out_path, "liquid")
             if reach_steps and sim.step_count % reach_steps == 0:
                 positions = np.asarray(sim.position)[np.asarray(sim.kind) == 0]
                 width = cell_width(sim.config.fluid.smoothing_length, max_radius,
@@ -82,9 +91,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--silence-timeout", type=float, default=60.0,
                     help="longest wait for YADE between exchanges [s] before stopping with an error")
+    ap.add_argument("--restart", default=None, help="liquid checkpoint to continue from (sphdem/coupled_checkpoint.py)")
     args = ap.parse_args(argv)
     scene = scene_mod.load(args.scene, overrides_from(args.set))
-    return run(scene, args.out, args.silence_timeout)
+    return run(scene, args.out, args.silence_timeout, args.restart)
 
 
 if __name__ == "__main__":
