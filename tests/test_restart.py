@@ -75,3 +75,101 @@ def test_a_killed_run_restarts_from_the_command_line(tmp_path):
         assert f.attrs["status"] == "completed"
         t = f["series/time"][:]
         assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(0.12, abs=0.005)
+
+
+# --------------------------------------------------------------------------------------------------
+# Coupled runs through YADE (sphdem/coupled_checkpoint.py): YADE's O.save and the liquid's checkpoint at
+# the same DEM step. One thread on each side (YADE -j1, OMP_NUM_THREADS=1), so "the same result" is
+# bit for bit. The mixer is chaotic: a difference of one ulp anywhere grows to millimetres within 0.05 s
+# (measured: 1e-16 m/s after 10 steps, 1e-5 m after 1,000 without the writing run's reload), so an
+# exact match in every frame is the only meaningful check there.
+
+MIXER_SCENE = REPO / "studies" / "mixer" / "scene.json"
+TINY_MIXER = ["mixer.vessel_diameter=0.2", "mixer.vessel_height=0.2", "mixer.blade_length=0.096",
+              "mixer.blade_height=0.0225", "mixer.solid_count=250", "mixer.start_time=0.05", "mixer.ramp_time=0.1",
+              "mixer.rve_size=[0.06,0.06,0.06]", "mixer.record_interval=0.025", "time.end=0.3",
+              "output.checkpoint_interval=0.05"]
+
+
+def assert_same_coupled_results(a, b):
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        assert fa.attrs["status"] == fb.attrs["status"] == "completed"
+        for group in ("series", "coupled", "mixer"):
+            if group not in fa:
+                continue
+            for name, ds in fa[group].items():
+                assert ds.shape == fb[group][name].shape, (group, name)
+                np.testing.assert_array_equal(ds[()], fb[group][name][()], err_msg=f"{group}/{name}")
+        assert sorted(fa["snapshots"]) == sorted(fb["snapshots"])
+        for key in fa["snapshots"]:
+            np.testing.assert_array_equal(fa["snapshots"][key]["position"][()], fb["snapshots"][key]["position"][()])
+
+
+@pytest.fixture
+def one_thread(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+
+
+def test_coupled_mixer_killed_and_restarted_matches_the_uninterrupted_run(tmp_path, one_thread):
+    """The whole coupled job (mpirun, YADE, the fluid program) is killed once a checkpoint pair exists;
+    `sphdem mixer --restart` continues it, and every frame, series row and snapshot equals those of the
+    run that was never interrupted."""
+    from sphdem import coupled_checkpoint
+    from sphdem.yade.launcher import kill_job
+    from sphdem.mixer.experiment import run_mixer
+    bed = ["mixer.packing_file=" + str(tmp_path / "bed.npz")]  # one bed for both runs
+    whole = tmp_path / "whole.h5"
+    assert run_mixer(MIXER_SCENE, whole, TINY_MIXER + bed, timeout_s=600, plots=False) == 0
+    cut = tmp_path / "cut.h5"
+    sets = [a for s in TINY_MIXER + bed for a in ("--set", s)]
+    cmd = [sys.executable, "-m", "sphdem", "mixer", "--out", str(cut), "--no-plots", *sets]
+    proc = subprocess.Popen(cmd, cwd=REPO, start_new_session=True)
+    deadline = time.time() + 300
+    while proc.poll() is None and time.time() < deadline:
+        found = coupled_checkpoint.existing(cut)
+        if set(found["liquid"]) & set(found["dem"]):
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    kill_job(proc)
+    coupled_checkpoint.latest_pair(cut)  # the pair the restart will take
+    with h5py.File(cut, "r") as f:
+        assert f.attrs["status"] == "running"  # killed: nobody closed it
+    assert subprocess.run(cmd + ["--restart"], cwd=REPO).returncode == 0
+    assert_same_coupled_results(whole, cut)
+
+
+def test_coupled_settling_sphere_restarts_across_the_release(tmp_path, one_thread):
+    """yade_scripts/coupled_scene.py: the sphere is held until t = 1 s; a restart from the checkpoint at
+    t = 0.6 s (before the release) and one from t = 1.2 s both reproduce the uninterrupted run."""
+    import shutil
+    from sphdem import coupled_checkpoint
+    from sphdem.coupled_run import run_coupled_scene
+    scene = REPO / "studies" / "settling_sphere" / "scene.json"
+    sets = ["time.end=1.6", "output.checkpoint_interval=0.6", "output.series_interval=0.01"]
+    whole = tmp_path / "whole.h5"
+    assert run_coupled_scene(scene, whole, sets, timeout_s=300) == 0
+    found = coupled_checkpoint.existing(whole)
+    assert sorted(found["liquid"]) == sorted(found["dem"]) == [300, 600]  # dem.dt = 2 ms
+    for dem_iter in (300, 600):
+        cut = tmp_path / f"from{dem_iter}.h5"
+        shutil.copy(whole, cut)  # a result file holding more than the checkpoint: it is cut back
+        for side in ("liquid", "dem"):
+            src = found[side][dem_iter]
+            shutil.copy(src, tmp_path / src.name.replace("whole.h5", cut.name))
+        assert run_coupled_scene(scene, cut, sets, timeout_s=300, restart=True) == 0
+        assert_same_coupled_results(whole, cut)
+
+
+def test_coupled_restart_refusals(tmp_path):
+    from sphdem.coupled_run import run_coupled_scene
+    from sphdem.scene import SceneError
+    scene = REPO / "studies" / "settling_sphere" / "scene.json"
+    with pytest.raises(_core.ParameterError, match="no coupled checkpoint"):
+        run_coupled_scene(scene, tmp_path / "never.h5", ["output.checkpoint_interval=0.5"], restart=True)
+    with pytest.raises(SceneError, match="reach_update_steps"):
+        run_coupled_scene(scene, tmp_path / "r.h5", ["output.checkpoint_interval=0.5",
+                                                    "coupling.reach_update_steps=10"])
+    from sphdem.liggghts.run import run_coupled
+    with pytest.raises(SceneError, match="YADE backend"):
+        run_coupled(scene, tmp_path / "l.h5", {"output.checkpoint_interval": 0.5})
