@@ -107,7 +107,11 @@ void bind_coupling(py::module_& m) {
       .def_property_readonly("sphere_pressure", [](const SphDemCoupling& c) { return copy_rows(c.sphere_pressure(), 1); },
                              "P_s, Shepard average of the liquid neighbours [Pa], (n,) copy")
       .def_property_readonly("sphere_density", [](const SphDemCoupling& c) { return copy_rows(c.sphere_density(), 1); },
-                             "rho_s = inverse Tait of P_s [kg/m^3], (n,) copy");
+                             "rho_s = inverse Tait of P_s [kg/m^3], (n,) copy")
+      .def_property_readonly("sphere_drag_coefficients",
+                             [](const SphDemCoupling& c) { return copy_rows(c.sphere_drag_coefficients(), 1); },
+                             "drag coefficient K of each sphere [kg/s], (n,) copy: its drag is K (u - U) in a "
+                             "uniform liquid; an explicit DEM step dt is stable for K dt / m_sphere < 2");
 }
 
 }  // namespace sphdem::coupling

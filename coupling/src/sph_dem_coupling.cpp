@@ -108,6 +108,7 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   }
   force_.assign(3 * count, 0.0);
   sphere_pressure_.assign(count, 0.0);
+  sphere_drag_.assign(count, 0.0);
   sphere_density_.assign(count, params_.liquid_rest_density);
   pairs_valid_ = false;  // cached pairs belong to the previous sphere positions
   build_grid();
@@ -469,7 +470,9 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   // Liquid side: pair accelerations, and minus m_i times each onto its pair slot for the sphere.
   const std::size_t nt = touched_.size();
   pair_force_.resize(3 * pair_sphere_.size());
-  pair_gamma_.assign(implicit_drag_ ? pair_sphere_.size() : 0, 0.0);
+  // Drag rate of every pair [1/s], also when the drag is explicit: the spheres' drag coefficients
+  // (sphere_drag_coefficients) are built from it.
+  pair_gamma_.assign(pair_sphere_.size(), 0.0);
   const double h = params_.smoothing_length, eta2 = 0.01 * h * h;
   const double nu = params_.kinematic_viscosity, C = params_.darcy_constant, kv = params_.viscous_multiplier;
   const double* x = p.position.data();
@@ -496,7 +499,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
                         laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]), 1.0 / (r2 + eta2));
       double* fk = &pair_force_[3 * k];
       const double cv_explicit = implicit_drag_ ? 0.0 : cv;
-      if (implicit_drag_) pair_gamma_[k] = -cv;  // cv < 0: a drag towards the sphere's velocity
+      pair_gamma_[k] = -cv;  // cv < 0: a drag towards the sphere's velocity
       beta += std::abs(cv_explicit);
       for (int a = 0; a < 3; ++a) {
         const double ak = cp * d[a] + cv_explicit * (ui[a] - velocity_[3 * s + a]);
@@ -516,6 +519,12 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       for (int a = 0; a < 3; ++a) f[a] += fk[a];
     }
     for (int a = 0; a < 3; ++a) force_[3 * s + a] = f[a];
+    double drag = 0.0;
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      drag += p.mass[pair_liquid_[k]] * pair_gamma_[k];
+    }
+    sphere_drag_[s] = drag;
   }
   if (max_beta > 0.0) stable_dt_ = 0.5 / max_beta;
   pairs_valid_ = false;  // the next call at other positions must not reuse these pairs

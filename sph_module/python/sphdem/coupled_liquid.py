@@ -20,7 +20,7 @@ import time as wallclock
 
 import numpy as np
 
-from sphdem import checkpoint
+from sphdem import _core, checkpoint
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
@@ -95,6 +95,7 @@ class CoupledLiquid:
         self.selected = None
         self.dem_dt = float("nan")
         self.substeps_total = self.exchanged_total = self.exchanges = 0
+        self.warned_drag = False
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
         self.start_wall = self.last_progress = wallclock.perf_counter()
         if saved:
@@ -187,6 +188,7 @@ class CoupledLiquid:
         self.exchanged_total += len(self.bodies)
         self.exchanges += 1
         forces = self._forces()
+        self._check_dem_drag(dem_step=self.dem_dt)
         self._progress()
         return forces
 
@@ -250,6 +252,36 @@ class CoupledLiquid:
             f = full
         self.forces = f
         return self.forces
+
+    def _check_dem_drag(self, dem_step: float) -> None:
+        """Stops the run when the DEM cannot integrate the liquid's drag on a sphere stably.
+
+        The liquid takes its drag implicitly when asked (viscosity_solver = implicit), but the DEM adds
+        the drag force K (u - U) to a sphere of mass m explicitly: over a step dt the sphere's relative
+        velocity is multiplied by 1 - K dt / m, which grows in size beyond K dt / m = 2 (and overshoots
+        beyond 1). High viscosity, lambda of eq 19 at high solid load, or light spheres reach it."""
+        solids = self.scene["solids"]
+        if solids["fixed"] or not math.isfinite(dem_step) or self.sim.time < solids["release_time"]:
+            return
+        drag = np.asarray(self.coupling.sphere_drag_coefficients)
+        if len(drag) == 0:
+            return
+        bodies = self.bodies if self.selected is None else self.bodies[self.selected]
+        mass = solids["density"] * (4.0 / 3.0) * math.pi * bodies[:, 6] ** 3
+        ratio = drag * dem_step / mass
+        worst = int(np.argmax(ratio))
+        if ratio[worst] > 1.0 and not self.warned_drag:
+            log(f"warning: K dt / m = {ratio[worst]:.3g} > 1 for a sphere: the DEM's explicit drag overshoots the "
+                f"liquid's velocity each step (stable up to 2; dem.dt below {mass[worst] / drag[worst]:.3g} s avoids it)")
+            self.warned_drag = True
+        if ratio[worst] > 2.0:
+            index = worst if self.selected is None else int(self.selected[worst])
+            x = bodies[worst, 0:3]
+            raise _core.InstabilityError(
+                f"DEM drag limit broken at t = {self.sim.time:.6g} s: sphere {index} at ({x[0]:.4g}, {x[1]:.4g}, "
+                f"{x[2]:.4g}) m has drag coefficient K = {drag[worst]:.4g} kg/s and mass m = {mass[worst]:.4g} kg, so "
+                f"K dt / m = {ratio[worst]:.3g} with dem.dt = {dem_step:.4g} s, above 2, the stability limit of the DEM's "
+                f"explicit integration of the drag; set dem.dt below 2 m / K = {2 * mass[worst] / drag[worst]:.4g} s")
 
     def _progress(self) -> None:
         now = wallclock.perf_counter()

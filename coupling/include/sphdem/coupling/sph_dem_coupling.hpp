@@ -97,6 +97,10 @@ class SphDemCoupling : public ExternalTerm {
   // P_s [Pa] and rho_s [kg/m^3] of each sphere from the last add_acceleration().
   const std::vector<double>& sphere_pressure() const { return sphere_pressure_; }
   const std::vector<double>& sphere_density() const { return sphere_density_; }
+  // Drag coefficient K of each sphere from the last add_acceleration() [kg/s]: the sum over its pairs of
+  // m_i x (drag rate), so its drag is K (u - U) for a uniform liquid velocity u. A DEM that integrates
+  // this drag explicitly over dt is stable only for K dt / m_sphere < 2.
+  const std::vector<double>& sphere_drag_coefficients() const { return sphere_drag_; }
   // Liquid-sphere pairs within 2h found at the last add_density() (or add_acceleration() rebuild).
   std::size_t pair_count() const { return pair_sphere_.size(); }
 
@@ -122,7 +126,7 @@ class SphDemCoupling : public ExternalTerm {
 
   // Spheres (positions wrapped on periodic axes) and their eq 15 masses.
   std::vector<double> position_, velocity_, radius_, mass_;
-  std::vector<double> force_, sphere_pressure_, sphere_density_;
+  std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_;
 
   // Linked cells over the spheres; non-periodic axes span the spheres' bounding box.
   double cell_origin_[3] = {0, 0, 0}, cell_width_[3] = {1, 1, 1}, inv_cell_width_[3] = {1, 1, 1};
