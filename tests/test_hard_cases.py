@@ -77,9 +77,13 @@ def mixer_run(tmp_path, name, *sets, dem="yade"):
 
 @pytest.mark.parametrize("dem", ["yade", "liggghts"])
 def test_mixer_with_very_viscous_liquid_and_blades_at_full_speed(tmp_path, dem):
-    # nu = 1 m^2/s (the paper's most viscous case) and h = 1.5 r, the blades at 10 rad/s within 0.01 s:
-    # explicitly the liquid would need 0.125 h^2/nu = 1.1e-5 s, below the DEM step 4.6e-5 s; implicitly it
-    # steps with the DEM.
+    # nu = 1 m^2/s (the paper's most viscous case), h = 0.75 dx = 15 mm, the blades at 10 rad/s within
+    # 0.01 s. Explicitly the liquid would be held to the smaller of 0.125 h^2/nu = 2.8e-5 s and the drag
+    # bound 0.5 / sum |drag rate| (lambda of eq 19 inside it; 2.7e-4 s measured, so not binding here).
+    # Implicitly it steps at its acoustic limit C h / c0 = 1.25e-4 s, which at c0 = 30 m/s is only
+    # 8 C nu / (h c0) = 4.4 x the viscous one: no scheme that keeps the acoustic limit can go further, so
+    # the check is that the step sits at the acoustic limit (within 10 %, for the velocity term of eq 23),
+    # and is therefore 4 x above the explicit limit. (At c0 = 10 m/s the viscous column below reaches 27 x.)
     rc, out = mixer_run(tmp_path, "viscous", "liquid.kinematic_viscosity=1.0", "liquid.smoothing_length_factor=0.75",
                         "liquid.viscosity_solver=\"implicit\"", "mixer.ramp_time=0.01", "time.end=0.2", dem=dem)
     assert rc == 0
@@ -89,8 +93,12 @@ def test_mixer_with_very_viscous_liquid_and_blades_at_full_speed(tmp_path, dem):
         assert f["series/max_density_error"][:].max() < 0.5
         dt = f["series/dt"][:]
         scene = json.loads(f.attrs["scene"])
+        drag_limit = f.attrs["explicit_drag_limit_min_s"]
     h = scene["liquid"]["smoothing_length_factor"] * scene["liquid"]["particle_spacing"]
-    assert np.median(dt) > 3 * 0.125 * h * h / 1.0
+    explicit_limit = min(0.125 * h * h / 1.0, drag_limit)
+    acoustic_limit = scene["time"]["courant"] * h / scene["liquid"]["sound_speed"]
+    assert np.median(dt) > 0.9 * acoustic_limit, (np.median(dt), acoustic_limit)
+    assert np.median(dt) > 4 * explicit_limit, (np.median(dt), 0.125 * h * h, drag_limit)
 
 
 @pytest.mark.parametrize("dem", ["yade", "liggghts"])

@@ -108,6 +108,9 @@ void bind_coupling(py::module_& m) {
                              "P_s, Shepard average of the liquid neighbours [Pa], (n,) copy")
       .def_property_readonly("sphere_density", [](const SphDemCoupling& c) { return copy_rows(c.sphere_density(), 1); },
                              "rho_s = inverse Tait of P_s [kg/m^3], (n,) copy")
+      .def_property_readonly("explicit_drag_limit", &SphDemCoupling::explicit_drag_limit,
+                             "0.5 / max sum |drag rate| [s]: the step an explicit drag would need (inf without "
+                             "pairs), also when the drag is implicit")
       .def_property_readonly("sphere_drag_coefficients",
                              [](const SphDemCoupling& c) { return copy_rows(c.sphere_drag_coefficients(), 1); },
                              "drag coefficient K of each sphere [kg/s], (n,) copy: its drag is K (u - U) in a "

@@ -427,7 +427,7 @@ void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
 void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvis, double* acc) {
   const std::size_t ns = radius_.size();
   std::fill(force_.begin(), force_.end(), 0.0);
-  stable_dt_ = std::numeric_limits<double>::infinity();
+  stable_dt_ = explicit_drag_limit_ = std::numeric_limits<double>::infinity();
   if (ns == 0) return;
   if (!pairs_valid_ || pairs_for_count_ != p.count) {
     // Called without add_density at these positions (spheres reset in between): find the pairs again.
@@ -476,8 +476,8 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   const double h = params_.smoothing_length, eta2 = 0.01 * h * h;
   const double nu = params_.kinematic_viscosity, C = params_.darcy_constant, kv = params_.viscous_multiplier;
   const double* x = p.position.data();
-  double max_beta = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_beta) if (nt > 512)
+  double max_beta = 0.0, max_beta_all = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_beta, max_beta_all) if (nt > 512)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
     const double rho_i = p.density[i], mi = p.mass[i];
@@ -485,7 +485,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     const double phi = phi_[i];
     const double* xi = x + 3 * i;
     const double* ui = uvis + 3 * i;
-    double sum_a[3] = {0, 0, 0}, beta = 0.0;
+    double sum_a[3] = {0, 0, 0}, beta = 0.0, beta_all = 0.0;
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
       const std::int32_t s = pair_sphere_[k];
       const double F = pair_f_[k], ms = mass_[s];
@@ -501,6 +501,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       const double cv_explicit = implicit_drag_ ? 0.0 : cv;
       pair_gamma_[k] = -cv;  // cv < 0: a drag towards the sphere's velocity
       beta += std::abs(cv_explicit);
+      beta_all += std::abs(cv);
       for (int a = 0; a < 3; ++a) {
         const double ak = cp * d[a] + cv_explicit * (ui[a] - velocity_[3 * s + a]);
         sum_a[a] += ak;
@@ -509,6 +510,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     }
     for (int a = 0; a < 3; ++a) acc[3 * i + a] += sum_a[a];
     max_beta = std::max(max_beta, beta);
+    max_beta_all = std::max(max_beta_all, beta_all);
   }
 
 #pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
@@ -527,6 +529,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     sphere_drag_[s] = drag;
   }
   if (max_beta > 0.0) stable_dt_ = 0.5 / max_beta;
+  explicit_drag_limit_ = max_beta_all > 0.0 ? 0.5 / max_beta_all : std::numeric_limits<double>::infinity();
   pairs_valid_ = false;  // the next call at other positions must not reuse these pairs
 }
 

@@ -96,6 +96,7 @@ class CoupledLiquid:
         self.dem_dt = float("nan")
         self.substeps_total = self.exchanged_total = self.exchanges = 0
         self.warned_drag = False
+        self.explicit_drag_min = math.inf  # smallest explicit drag bound met so far [s]
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
         self.start_wall = self.last_progress = wallclock.perf_counter()
         if saved:
@@ -137,7 +138,7 @@ class CoupledLiquid:
             "dem_iter": dem_iter, "dem_dt": self.dem_dt, "n_sub": self.n_sub,
             "next_series": self.next_series, "next_snap": self.next_snap,
             "substeps_total": self.substeps_total, "exchanged_total": self.exchanged_total,
-            "exchanges": self.exchanges,
+            "exchanges": self.exchanges, "explicit_drag_min": self.explicit_drag_min,
             "wall_before": self.wall_before + wallclock.perf_counter() - self.start_wall,
             "next_frame": self.side.next_frame if self.side else None,
             "last_index": self.side.last_index if self.side else None}
@@ -146,7 +147,7 @@ class CoupledLiquid:
 
     def _restore(self, counters: dict, arrays: dict) -> None:
         for key in ("dem_dt", "n_sub", "next_series", "next_snap", "substeps_total", "exchanged_total",
-                    "exchanges", "wall_before"):
+                    "exchanges", "wall_before", "explicit_drag_min"):
             setattr(self, key, counters[key])
         self.bodies, self.forces = arrays["bodies"], arrays["forces"]
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies), resume=True)
@@ -188,6 +189,8 @@ class CoupledLiquid:
         self.exchanged_total += len(self.bodies)
         self.exchanges += 1
         forces = self._forces()
+        # What an explicit drag would have needed (with the implicit solver it does not bound the step).
+        self.explicit_drag_min = min(self.explicit_drag_min, self.coupling.explicit_drag_limit)
         self._check_dem_drag(dem_step=self.dem_dt)
         self._progress()
         return forces
@@ -208,6 +211,7 @@ class CoupledLiquid:
         if self.side and status == "completed" and self.bodies is not None:
             self.side.maybe_record(self.sim.time, self.bodies, self.sim, force=True)
         f.f.attrs["mean_exchanged_spheres"] = self.exchanged_total / max(1, self.exchanges)
+        f.f.attrs["explicit_drag_limit_min_s"] = self.explicit_drag_min
         f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())
         for key, value in (attrs or {}).items():
             f.f.attrs[key] = value

@@ -5,7 +5,8 @@ the reduced size ("reduced", default size), a title and the paper's conclusion t
 cases.csv other than "case" and "replicate_of" are dotted scene keys; a row with "replicate_of" repeats
 another case with other overrides (a seed) and measures the run-to-run scatter the check is judged by. Every case writes DIR/results/<case>.h5 and a log;
 a case whose file says "completed" is not run again (a batch can be stopped and restarted; an
-interrupted case starts over, reusing the settled bed). Cases that share the bed's parameters share one
+interrupted case goes on from its newest coupled checkpoint when it wrote any, with
+--set output.checkpoint_interval=S, and otherwise starts over, reusing the settled bed). Cases that share the bed's parameters share one
 packing file (studies/results/packings/, shared by all studies), made once before the cases start. Cases run in parallel when --jobs > 1 (each coupled
 case uses two processes). At the end: DIR/results/summary.json and DIR/results/<study>.png (one mixing
 index curve per case), and the check against the paper's conclusion, printed.
@@ -24,7 +25,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from sphdem import scene as scene_mod
+from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 
 REPO = Path(__file__).resolve().parents[3]
@@ -103,9 +104,16 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
         args += ["--set", f"{key}={json.dumps(value)}"]
     if timeout:
         args += ["--timeout", str(timeout)]
-    log(f"{case['case']}: running ({' '.join(f'{k}={v}' for k, v in case['sets'].items())}); log {h5.with_suffix('.log')}")
+    # An interrupted case that wrote coupled checkpoints (--set output.checkpoint_interval=...) goes on
+    # from the newest pair instead of starting over.
+    found = coupled_checkpoint.existing(h5)
+    resume = status == "running" and bool(set(found["liquid"]) & set(found["dem"]))
+    if resume:
+        args.append("--restart")
+    log(f"{case['case']}: {'resuming from its checkpoint' if resume else 'running'} "
+        f"({' '.join(f'{k}={v}' for k, v in case['sets'].items())}); log {h5.with_suffix('.log')}")
     start = time.perf_counter()
-    with open(h5.with_suffix(".log"), "w") as logf:
+    with open(h5.with_suffix(".log"), "a" if resume else "w") as logf:
         rc = subprocess.run(args, stdout=logf, stderr=subprocess.STDOUT, cwd=REPO).returncode
     status = case_status(h5)
     log(f"{case['case']}: {status} (exit {rc}) after {time.perf_counter() - start:.0f} s")

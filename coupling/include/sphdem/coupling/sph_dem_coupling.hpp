@@ -34,6 +34,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,9 @@ class SphDemCoupling : public ExternalTerm {
   void add_acceleration(const ParticleArrays& particles, const double* viscous_velocity,
                         double* acceleration) override;
   double stable_time_step() const override { return stable_dt_; }
+  // The step an explicit drag would be held to, 0.5 / max_i sum_j |drag rate| [s], also when the drag is
+  // implicit (then it does not bound the step): what the implicit solve buys, reported by the runs.
+  double explicit_drag_limit() const { return explicit_drag_limit_; }
   // Implicit drag (the core integrates it with its implicit viscosity): add_acceleration then applies
   // the pressure part only, the drag rates go to the solve, and the spheres' drag reaction is booked
   // with the solved velocities, so momentum is still exchanged exactly.
@@ -156,6 +160,7 @@ class SphDemCoupling : public ExternalTerm {
   std::size_t pairs_for_count_ = 0;
   bool pairs_valid_ = false;
   double stable_dt_;
+  double explicit_drag_limit_ = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace sphdem::coupling
