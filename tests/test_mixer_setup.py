@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.mixer.contact import CONTACT_SCHEMA, check_contact, contact_time, damping_from_restitution, resolve_contact
+from sphdem.mixer.contact import (CONTACT_SCHEMA, check_contact, contact_time, damping_from_restitution, resolve_contact,
+                                  stepped_impact)
 from sphdem.mixer.filling import fill_positions
 from sphdem.mixer.fluid_side import blade_walls
 from sphdem.mixer.geometry import MixerGeometry
@@ -114,33 +115,18 @@ def test_table4_contact_values_are_refused_with_the_reason_and_the_remedy():
         scene_mod.load(MIXER / "scene_table4_contact.json", {"dem.contact.normal_damping": 100.0})
 
 
-def _impact(m, k, c, v0, dt):
-    """Head-on impact of a mass on a linear spring-dashpot wall (velocity Verlet): (max overlap, e)."""
-    x, v, xmax = 0.0, -v0, 0.0  # x < 0: overlap
-    f = lambda x, v: (-k * x - c * v) if x < 0 else 0.0
-    a = f(x, v) / m
-    while True:
-        v_half = v + 0.5 * dt * a
-        x += dt * v_half
-        a = f(x, v_half) / m
-        v = v_half + 0.5 * dt * a
-        xmax = max(xmax, -x)
-        if x > 0:
-            return xmax, v / v0
-
-
 def test_overlap_rule_gives_one_percent_overlap_and_the_restitution():
     d, rho = 0.01, 1000.0
     c = resolve_contact({k: v[0] for k, v in CONTACT_SCHEMA.items()}, d, rho, tip_speed=1.92)
     m = c["sphere_mass"]
     # On a wall (m_eff = m) at the reference speed the overlap is 1 % of d, less the damping's share.
-    overlap, _ = _impact(m, c["normal_stiffness"], 0.0, 1.92, c["default_dt"] / 20)
+    overlap, _ = stepped_impact(m, c["normal_stiffness"], 0.0, 1.92, c["default_dt"] / 20)
     assert overlap / d == pytest.approx(0.01, rel=2e-3)
     # Two spheres (m_eff = m / 2): the damping of eq 11 gives back e = 0.8 when the contact is resolved
     # finely; at the default dt = t_c / 10 the explicit step returns e = 0.836 (documented bias).
-    _, e = _impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0, c["default_dt"] / 20)
+    _, e = stepped_impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0, c["default_dt"] / 20)
     assert e == pytest.approx(0.8, abs=0.005)
-    _, e = _impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0, c["default_dt"])
+    _, e = stepped_impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0, c["default_dt"])
     assert 0.8 < e < 0.86
     assert contact_time(c["normal_stiffness"], c["normal_damping"], 0.5 * m) == pytest.approx(c["contact_time"])
     assert damping_from_restitution(1.0, 1.0, 1.0) == 0.0

@@ -64,3 +64,42 @@ def test_analyse_says_where_the_default_sits():
     a = sve.analyse(points)
     assert a["default_on_front"] is False and points[1]["dominated_by"] == ["fine"]
     assert a["default_within_timing_noise"] is True  # 1.1x: within the 1.3x timing noise
+
+
+# --- benchmarks/mixer_speed_vs_error.py: the mixer's front, where chaos sets an error floor ---
+
+def _mixer_module():
+    import sys
+    sys.path.insert(0, str(_PATH.parent))  # it imports speed_vs_error as a sibling
+    spec = importlib.util.spec_from_file_location("mixer_speed_vs_error", _PATH.parent / "mixer_speed_vs_error.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _mixer_point(mod, n, ov, cost, offset, overlap, seed_gap=0.02):
+    t = [0.1 * k for k in range(21)]
+    base = [1.0 - 0.04 * k for k in range(21)]
+    runs = [{"returncode": 0, "coupled_wall_s": cost, "max_overlap_fraction": overlap, "dt": 1e-5, "dem_steps": 100,
+             "time": t, "xi": [x + offset + sign * seed_gap / 2 for x in base]} for sign in (1, -1)]
+    return {"setting": {"steps_per_contact": n, "max_overlap": ov}, "runs": runs}
+
+
+def test_mixer_front_treats_errors_within_the_scatter_as_equal_and_drops_broken_overlap_rules():
+    mod = _mixer_module()
+    points = [_mixer_point(mod, 20, 0.01, 100.0, 0.0, 0.004),   # the reference
+              _mixer_point(mod, 10, 0.01, 50.0, 0.01, 0.005),   # within the scatter, cheaper
+              _mixer_point(mod, 5, 0.01, 25.0, 0.2, 0.006),     # far off: cheaper but wrong
+              _mixer_point(mod, 10, 0.03, 15.0, 0.005, 0.07)]   # cheapest, but 7 % overlap > 2 x its 3 % rule
+    res = mod.analyse(points)
+    # Seeds differ by 0.02 everywhere: sigma = 0.02 / sqrt 2, band 2 sigma = 0.028.
+    assert res["sigma"] == pytest.approx(0.02 / math.sqrt(2))
+    assert res["band"] == pytest.approx(2 * 0.02 / math.sqrt(2))
+    ref, within, off, soft = points
+    assert ref["error"] == 0.0 and within["error"] == pytest.approx(0.01) and off["error"] == pytest.approx(0.2)
+    assert within["within_scatter"] and not off["within_scatter"]
+    assert not soft["within_overlap_rule"] and "on_front" not in soft
+    # Within the band the reference and the N = 10 point are equal in error: the cheaper one wins; the
+    # N = 5 point stays on the front as the cheapest (worse) option.
+    assert within["on_front"] and not ref["on_front"] and off["on_front"]
+    assert ref["slack"] == pytest.approx(2.0)

@@ -43,6 +43,23 @@ def damping_from_restitution(e: float, k_n: float, m_eff: float) -> float:
     return 2 * math.sqrt(m_eff * k_n) * abs(math.log(e)) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
 
 
+def stepped_impact(m_eff: float, k_n: float, c_n: float, speed: float, dt: float) -> tuple[float, float]:
+    """(largest overlap [m], restitution [-]) of a head-on impact at `speed` [m/s] on a linear spring-dashpot,
+    stepped by velocity Verlet at dt [s] as the DEM steps it: what the DEM's step makes of the contact
+    (e drifts above the eq 11 value as dt grows: 0.836 instead of 0.8 at t_c / 10)."""
+    x, v, deepest = 0.0, -speed, 0.0  # x < 0: overlap
+    force = lambda x, v: (-k_n * x - c_n * v) if x < 0 else 0.0
+    a = force(x, v) / m_eff
+    while True:
+        v_half = v + 0.5 * dt * a
+        x += dt * v_half
+        a = force(x, v_half) / m_eff
+        v = v_half + 0.5 * dt * a
+        deepest = max(deepest, -x)
+        if x > 0:
+            return deepest, v / speed
+
+
 def resolve_contact(contact: dict, diameter: float, density: float, tip_speed: float) -> dict:
     """Numbers for every contact key, plus m [kg], t_c [s] (sphere pair) and the default dt [s]."""
     mass = density * math.pi * diameter ** 3 / 6
