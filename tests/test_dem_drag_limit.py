@@ -1,4 +1,4 @@
-"""The DEM's side of the SPH-DEM drag (sphdem/coupled_liquid.py, _check_dem_drag).
+"""The DEM's side of the SPH-DEM drag (sphdem/dem_drag_limit.py, checked each step by sphdem/coupled_liquid.py).
 
 The liquid can take its drag implicitly (viscosity_solver = implicit), but YADE and LIGGGHTS add the drag
 force K (u - U) to a sphere explicitly, so a sphere's velocity relative to the liquid is multiplied by

@@ -20,44 +20,16 @@ import time as wallclock
 
 import numpy as np
 
-from sphdem import _core, checkpoint
+from sphdem import _core, checkpoint, dem_drag_limit
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
-from sphdem.output import ResultFile, append_row
+from sphdem.coupled_recorder import CoupledRecorder
+from sphdem.output import ResultFile
 
 
 def log(msg: str) -> None:
     print(f"[sphdem-fluid] {msg}", file=sys.stderr, flush=True)
-
-
-class CoupledRecorder:
-    """Sphere states and coupling forces at every series sample, next to the liquid's HDF5 series."""
-
-    def __init__(self, result_file: ResultFile, n_spheres: int, max_tracked: int = 100, resume: bool = False):
-        self.f = result_file.f
-        if resume:  # a restarted run appends to the group it had
-            self.n = int(self.f["coupled"].attrs["tracked_spheres"])
-            return
-        self.n = min(n_spheres, max_tracked)  # the first spheres of the list are tracked
-        g = self.f.create_group("coupled")
-        g.attrs["tracked_spheres"] = self.n
-        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
-        for name in ("sphere_position", "sphere_velocity", "sphere_force"):
-            g.create_dataset(name, shape=(0, self.n, 3), maxshape=(None, self.n, 3), dtype="f8")
-        g.create_dataset("total_force_on_spheres", shape=(0, 3), maxshape=(None, 3), dtype="f8")
-
-    def sample(self, t: float, bodies: np.ndarray, forces: np.ndarray) -> None:
-        g = self.f["coupled"]
-        append_row(g["time"], t)
-        # With a reach-limited list the exchanged spheres change; rows past the list are NaN.
-        m = min(self.n, len(bodies))
-        for name, data in (("sphere_position", bodies[:m, 0:3]), ("sphere_velocity", bodies[:m, 3:6]),
-                           ("sphere_force", forces[:m])):
-            row = np.full((self.n, 3), np.nan)
-            row[:m] = data
-            append_row(g[name], row)
-        append_row(g["total_force_on_spheres"], forces.sum(axis=0))
 
 
 class CoupledLiquid:
@@ -258,34 +230,24 @@ class CoupledLiquid:
         return self.forces
 
     def _check_dem_drag(self, dem_step: float) -> None:
-        """Stops the run when the DEM cannot integrate the liquid's drag on a sphere stably.
-
-        The liquid takes its drag implicitly when asked (viscosity_solver = implicit), but the DEM adds
-        the drag force K (u - U) to a sphere of mass m explicitly: over a step dt the sphere's relative
-        velocity is multiplied by 1 - K dt / m, which grows in size beyond K dt / m = 2 (and overshoots
-        beyond 1). High viscosity, lambda of eq 19 at high solid load, or light spheres reach it."""
+        """Stops the run when the DEM cannot integrate the liquid's drag on a sphere stably
+        (sphdem/dem_drag_limit.py); warns once when it overshoots."""
         solids = self.scene["solids"]
         if solids["fixed"] or not math.isfinite(dem_step) or self.sim.time < solids["release_time"]:
-            return
+            return  # fixed or held spheres do not move under the drag
         drag = np.asarray(self.coupling.sphere_drag_coefficients)
         if len(drag) == 0:
             return
         bodies = self.bodies if self.selected is None else self.bodies[self.selected]
-        mass = solids["density"] * (4.0 / 3.0) * math.pi * bodies[:, 6] ** 3
-        ratio = drag * dem_step / mass
+        ratio, mass = dem_drag_limit.ratio(drag, bodies[:, 6], solids["density"], dem_step)
         worst = int(np.argmax(ratio))
-        if ratio[worst] > 1.0 and not self.warned_drag:
-            log(f"warning: K dt / m = {ratio[worst]:.3g} > 1 for a sphere: the DEM's explicit drag overshoots the "
-                f"liquid's velocity each step (stable up to 2; dem.dt below {mass[worst] / drag[worst]:.3g} s avoids it)")
+        if ratio[worst] > dem_drag_limit.OVERSHOOT and not self.warned_drag:
+            log("warning: " + dem_drag_limit.overshoot_message(ratio[worst], drag[worst], mass[worst]))
             self.warned_drag = True
-        if ratio[worst] > 2.0:
+        if ratio[worst] > dem_drag_limit.STABLE:
             index = worst if self.selected is None else int(self.selected[worst])
-            x = bodies[worst, 0:3]
-            raise _core.InstabilityError(
-                f"DEM drag limit broken at t = {self.sim.time:.6g} s: sphere {index} at ({x[0]:.4g}, {x[1]:.4g}, "
-                f"{x[2]:.4g}) m has drag coefficient K = {drag[worst]:.4g} kg/s and mass m = {mass[worst]:.4g} kg, so "
-                f"K dt / m = {ratio[worst]:.3g} with dem.dt = {dem_step:.4g} s, above 2, the stability limit of the DEM's "
-                f"explicit integration of the drag; set dem.dt below 2 m / K = {2 * mass[worst] / drag[worst]:.4g} s")
+            raise _core.InstabilityError(dem_drag_limit.limit_message(
+                self.sim.time, index, bodies[worst, 0:3], drag[worst], mass[worst], ratio[worst], dem_step))
 
     def _progress(self) -> None:
         now = wallclock.perf_counter()

@@ -38,6 +38,15 @@ def largest_overlap(bodies: np.ndarray, geo: MixerGeometry | None, blade_angle: 
     return depth
 
 
+def refuse_checkpoints(scene: dict, restart: bool = False) -> None:
+    """Coupled checkpoints are built for YADE only: LIGGGHTS' write_restart / read_restart would have to
+    bring back the moving blade mesh and the fix's liquid at the same step, which nothing here does or
+    tests. A scene that asks for them is refused, not silently run without."""
+    if restart or scene["output"]["checkpoint_interval"]:
+        raise scene_mod.SceneError("coupled checkpoints and --restart need the YADE backend (--dem yade): "
+                                   "with LIGGGHTS set output.checkpoint_interval = 0")
+
+
 class LiquidOfFix:
     """One fix's liquid; `exchange` is what the fix calls."""
 
@@ -50,6 +59,7 @@ class LiquidOfFix:
             raise ValueError(f"fix {fix_id} sphdem/coupling: needs `scene FILE out FILE` (got {sorted(opts)})")
         self.fix_id = fix_id
         self.scene = scene_mod.load(opts["scene"])
+        refuse_checkpoints(self.scene)
         self.out = opts["out"]
         self.liquid = CoupledLiquid(self.scene, self.out, "liggghts")
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None

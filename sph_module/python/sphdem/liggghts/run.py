@@ -17,6 +17,7 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.liggghts import script
+from sphdem.liggghts.liquid import refuse_checkpoints
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.solids import sphere_list
 from sphdem.yade.launcher import mpi_env, run_job
@@ -146,11 +147,7 @@ def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout
     scene = scene_mod.load(resolved)
     if scene["dem"]["dt"] is None:
         raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
-    if restart or scene["output"]["checkpoint_interval"]:
-        # Not built for LIGGGHTS: its write_restart / read_restart would have to bring back the moving blade
-        # mesh and the fix's liquid at the same step, which nothing here does or tests. Refused, not ignored.
-        raise scene_mod.SceneError("coupled checkpoints and --restart need the YADE backend (--dem yade): "
-                                   "with LIGGGHTS set output.checkpoint_interval = 0")
+    refuse_checkpoints(scene, restart)  # before LIGGGHTS starts
     input_path = out.with_suffix(".in")
     input_path.write_text(coupled_script(scene, resolved, out))
     rc = launch(["sphdem", "liggghts", str(input_path), "--screen", str(out.with_suffix(".liggghts.screen"))],
