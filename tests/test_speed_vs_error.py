@@ -77,10 +77,11 @@ def _mixer_module():
     return module
 
 
-def _mixer_point(mod, n, ov, cost, offset, overlap, seed_gap=0.02):
+def _mixer_point(mod, n, ov, cost, offset, overlap, restitution=0.82, seed_gap=0.02):
     t = [0.1 * k for k in range(21)]
     base = [1.0 - 0.04 * k for k in range(21)]
     runs = [{"returncode": 0, "coupled_wall_s": cost, "max_overlap_fraction": overlap, "dt": 1e-5, "dem_steps": 100,
+             "restitution": restitution, "restitution_target": 0.8,
              "time": t, "xi": [x + offset + sign * seed_gap / 2 for x in base]} for sign in (1, -1)]
     return {"setting": {"steps_per_contact": n, "max_overlap": ov}, "runs": runs}
 
@@ -89,7 +90,7 @@ def test_mixer_front_treats_errors_within_the_scatter_as_equal_and_drops_broken_
     mod = _mixer_module()
     points = [_mixer_point(mod, 20, 0.01, 100.0, 0.0, 0.004),   # the reference
               _mixer_point(mod, 10, 0.01, 50.0, 0.01, 0.005),   # within the scatter, cheaper
-              _mixer_point(mod, 5, 0.01, 25.0, 0.2, 0.006),     # far off: cheaper but wrong
+              _mixer_point(mod, 5, 0.01, 25.0, 0.2, 0.006, 0.89),  # far off: cheaper but wrong; e 11 % high
               _mixer_point(mod, 10, 0.03, 15.0, 0.005, 0.07)]   # cheapest, but 7 % overlap > 2 x its 3 % rule
     res = mod.analyse(points)
     # Seeds differ by 0.02 everywhere: sigma = 0.02 / sqrt 2, band 2 sigma = 0.028.
@@ -103,3 +104,7 @@ def test_mixer_front_treats_errors_within_the_scatter_as_equal_and_drops_broken_
     # N = 5 point stays on the front as the cheapest (worse) option.
     assert within["on_front"] and not ref["on_front"] and off["on_front"]
     assert ref["slack"] == pytest.approx(2.0)
+    # Keeping the paper's contact (overlap <= 1 %, e within 5 %) rules out the N = 5 point (e) and the soft
+    # one (overlap): the N = 10 point is the front there on its own.
+    assert [p.get("meets_contact_spec") for p in points] == [True, True, False, False]
+    assert within["on_front_contact_spec"] and not ref["on_front_contact_spec"]
