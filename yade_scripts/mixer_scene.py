@@ -60,11 +60,11 @@ O.timingEnabled = True
 
 def engine_seconds():
     """Wall time per engine [s] since the start, over the segments between checkpoint reloads."""
-    out = dict(seconds_before)
-    for e in O.engines:
+    seconds = dict(seconds_before)
+    for e in O.engines:  # execTime starts again at 0 after each reload
         name = e.label or type(e).__name__
-        out[name] = out.get(name, 0.0) + e.execTime * 1e-9
-    return out
+        seconds[name] = seconds.get(name, 0.0) + e.execTime * 1e-9
+    return seconds
 
 
 overlap_every = max(1, int(round(0.05 / O.dt)))
