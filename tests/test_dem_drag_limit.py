@@ -115,3 +115,16 @@ def test_a_coupled_yade_run_beyond_the_limit_stops_and_keeps_its_output(tmp_path
         assert "DEM drag limit broken at t = 1" in f.attrs["message"]
         assert f["series/time"][-1] == pytest.approx(0.98, abs=1e-9) and "last_good" in f
         assert f["last_good"].attrs["time"] == pytest.approx(1.0, abs=0.0021)
+
+
+def test_first_forces_include_the_drag_with_the_implicit_solver_too(tmp_path):
+    # Before any step the implicit solver has not run, so the drag's reaction is booked at the current
+    # velocities: the first forces a DEM gets are the explicit evaluation's, to round-off. (Without that
+    # booking the sphere, moving at 0.01 m/s in still liquid, would start with the pressure part only.)
+    bodies = sphere([0.05, 0.05, 0.05], [0.01, -0.004, 0.002])
+    (tmp_path / "i").mkdir()
+    (tmp_path / "e").mkdir()
+    implicit = liquid(tmp_path / "i", solver="implicit").start(bodies)[0]
+    explicit = liquid(tmp_path / "e", solver="explicit").start(bodies)[0]
+    assert np.linalg.norm(explicit) > 1e3 * np.linalg.norm(explicit - implicit)
+    np.testing.assert_allclose(implicit, explicit, rtol=1e-9, atol=1e-12 * np.linalg.norm(explicit))

@@ -290,7 +290,14 @@ void Simulation::end_step() {
   dt_ = choose_dt();
 }
 
-void Simulation::refresh_rates() { compute_rates(); }
+void Simulation::refresh_rates() {
+  compute_rates();
+  // With the implicit solve the terms book their drag reaction from the solved velocities at the end of
+  // a step; evaluated outside a step (a coupled run's first exchange), they book it at the current ones,
+  // as an explicit evaluation would, so the first forces handed to the DEM include the drag.
+  if (config_.implicit_viscosity.enabled)
+    for (const auto& term : external_terms_) term->finish_implicit_drag(particles_, particles_.velocity.data());
+}
 
 void Simulation::set_time_step(double dt) {
   std::string which;

@@ -61,7 +61,8 @@ class Simulation {
   void begin_step();
   void end_step();
   // Re-evaluates density, pressure and accelerations at the current state (after an external term
-  // changed, e.g. new sphere positions before the first coupled step).
+  // changed, e.g. new sphere positions before the first coupled step). With the implicit viscosity the
+  // terms' drag reaction is booked at the current velocities (no solve happens here).
   void refresh_rates();
   // Imposes the next step size (a coupled run follows the DEM's step); refused above the stable limit.
   void set_time_step(double dt);
