@@ -23,6 +23,8 @@ with it within the scatter: docs/liggghts.md); `--dem yade` runs the same grid t
   nice -n 10 /usr/bin/python3 benchmarks/mixer_speed_vs_error.py            # 6 points x 2 seeds, ~15 min
   /usr/bin/python3 benchmarks/mixer_speed_vs_error.py --markdown             # the table from the JSON
   /usr/bin/python3 benchmarks/mixer_speed_vs_error.py --reanalyse            # analysis + plot again, no runs
+  nice -n 10 /usr/bin/python3 benchmarks/mixer_speed_vs_error.py --dem yade --steps-per-contact 5 10 --overlaps 0.01
+                                                                   # the same check through YADE, 4 runs, ~25 min
 Output: benchmarks/results/mixer_speed_vs_error.json, docs/mixer/pareto_mixer.png.
 """
 from __future__ import annotations
@@ -55,7 +57,6 @@ STEPS_PER_CONTACT = (5, 10, 20)
 MAX_OVERLAP = (0.01, 0.03)
 SEEDS = (1, 2)
 DEFAULT = {"steps_per_contact": 10, "max_overlap": 0.01}
-REFERENCE = {"steps_per_contact": 20, "max_overlap": 0.01}
 CONTACT_SPEC = {"max_overlap": 0.01, "restitution_rtol": 0.05}  # paper sec 2.5 and Table 4 (e = 0.8)
 
 
@@ -94,13 +95,15 @@ def analyse(points: list[dict]) -> dict:
         p["seed_difference_rms"] = float(np.sqrt(np.mean((xi[0] - xi[1]) ** 2)))
         p["cost_s"] = float(np.mean([r["coupled_wall_s"] for r in p["runs"]]))
         p["max_overlap_fraction"] = float(max(r["max_overlap_fraction"] for r in p["runs"]))
-    ref = next(p for p in ok if p["setting"] == REFERENCE)
+    # The reference: the finest point of the grid (most steps per contact, stiffest rule).
+    reference = max((p["setting"] for p in ok), key=lambda st: (-st["max_overlap"], st["steps_per_contact"]))
+    ref = next(p for p in ok if p["setting"] == reference)
     # sigma of one run: the RMS difference of two seeds is sigma sqrt(2), pooled over every point.
     sigma = float(np.sqrt(np.mean([p["seed_difference_rms"] ** 2 for p in ok])) / math.sqrt(2))
     band = 2 * sigma  # two 2-seed means differ by sigma sqrt(1/2 + 1/2) = sigma; 2 sigma ~ 95 %
     for p in ok:
         p["error"] = float(np.sqrt(np.mean((np.array(p["mean_xi"]) - np.array(ref["mean_xi"])) ** 2)))
-        p["within_scatter"] = p["setting"] == REFERENCE or p["error"] <= band
+        p["within_scatter"] = p["setting"] == reference or p["error"] <= band
         p["within_overlap_rule"] = p["max_overlap_fraction"] <= 2 * p["setting"]["max_overlap"]
     # On the front, errors within the scatter are equal (the band), and a point that breaks its own overlap
     # rule's tolerance is not admissible.
@@ -117,8 +120,14 @@ def analyse(points: list[dict]) -> dict:
         for k, p in enumerate(admissible):
             p["on_front" + suffix] = k in front
             p["slack" + suffix] = front_slack(costs, errors, k)
-    return {"sigma": sigma, "band": band, "reference": REFERENCE, "default": DEFAULT, "samples": n,
+    return {"sigma": sigma, "band": band, "reference": reference, "default": DEFAULT, "samples": n,
             "contact_spec": CONTACT_SPEC}
+
+
+def outputs(dem: str) -> tuple[Path, Path]:
+    """(JSON, plot) paths: the LIGGGHTS sweep is the documented one; other backends get a suffix."""
+    suffix = "" if dem == "liggghts" else f"_{dem}"
+    return RESULTS.with_name(RESULTS.stem + suffix + ".json"), PLOT.with_name(PLOT.stem + suffix + ".png")
 
 
 def plot(res: dict) -> None:
@@ -140,13 +149,15 @@ def plot(res: dict) -> None:
                     (p["cost_s"], p["error"]), textcoords="offset points", xytext=(6, 4), fontsize=7)
     ax.set_xscale("log")
     ax.set_xlabel("coupled wall time per run [s]")
-    ax.set_ylabel("RMS of mean ξ(t) − reference (N = 20, 1 %)")
+    r = res["reference"]
+    ax.set_ylabel(f"RMS of mean ξ(t) − reference (N = {r['steps_per_contact']}, {100 * r['max_overlap']:.0f} %)")
     ax.set_title("default mixer: accuracy vs cost (red: ξ front; ringed: front keeping the paper's contact;\n"
                  "★ default; squares: 3 % overlap rule)", fontsize=9)
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    PLOT.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(PLOT, dpi=120)
+    png = outputs(res["dem"])[1]
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=120)
 
 
 def markdown(res: dict) -> str:
@@ -158,7 +169,7 @@ def markdown(res: dict) -> str:
         if "cost_s" not in p:
             rows.append(f"| {s['steps_per_contact']} | {100 * s['max_overlap']:.0f} % | – | – | – | – | – | failed | – | – | – |")
             continue
-        tag = " **(default)**" if s == DEFAULT else (" (reference)" if s == REFERENCE else "")
+        tag = (" **(default)**" if s == DEFAULT else "") + (" (reference)" if s == res["reference"] else "")
 
         def front(suffix, admissible, why):
             if not admissible:
@@ -175,17 +186,21 @@ def markdown(res: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dem", choices=("liggghts", "yade"), default="liggghts")
-    ap.add_argument("--workdir", type=Path, default=REPO / "out" / "mixer_speed_vs_error")
+    ap.add_argument("--workdir", type=Path, default=None, help="default out/mixer_speed_vs_error[_DEM]")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per run [s]")
+    ap.add_argument("--steps-per-contact", type=int, nargs="+", default=list(STEPS_PER_CONTACT))
+    ap.add_argument("--overlaps", type=float, nargs="+", default=list(MAX_OVERLAP), help="overlap rules (fractions of d)")
     ap.add_argument("--markdown", action="store_true", help="print the table from the saved JSON and stop")
     ap.add_argument("--reanalyse", action="store_true",
                     help="redo the analysis and the plot from the saved JSON (the runs' files must still exist)")
     args = ap.parse_args(argv)
+    results, _ = outputs(args.dem)
     if args.markdown:
-        print(markdown(json.loads(RESULTS.read_text())))
+        print(markdown(json.loads(results.read_text())))
         return 0
     if args.reanalyse:
-        res = json.loads(RESULTS.read_text())
+        res = json.loads(results.read_text())
+        res.setdefault("dem", args.dem)
         for p in res["points"]:
             for r in p["runs"]:
                 contact = scene_mod.load(Path(r["file"]).with_suffix(".scene.json"))["dem"]["contact"]
@@ -193,14 +208,15 @@ def main(argv=None) -> int:
                                                   contact["normal_damping"], 1.0, contact["default_dt"])[1]
                 r["restitution_target"] = contact["restitution"]
         res.update(analyse(res["points"]))
-        RESULTS.write_text(json.dumps(res, indent=1))
+        results.write_text(json.dumps(res, indent=1))
         plot(res)
         print(markdown(res))
         return 0
+    args.workdir = args.workdir or REPO / "out" / ("mixer_speed_vs_error" + ("" if args.dem == "liggghts" else f"_{args.dem}"))
     args.workdir.mkdir(parents=True, exist_ok=True)
     points = []
-    for ov in MAX_OVERLAP:
-        for n in STEPS_PER_CONTACT:
+    for ov in args.overlaps:
+        for n in args.steps_per_contact:
             setting = {"steps_per_contact": n, "max_overlap": ov}
             runs = []
             for seed in SEEDS:
@@ -214,8 +230,8 @@ def main(argv=None) -> int:
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
            "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()}
     res.update(analyse(points))
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(res, indent=1))
+    results.parent.mkdir(parents=True, exist_ok=True)
+    results.write_text(json.dumps(res, indent=1))
     plot(res)
     print(markdown(res))
     return 0
