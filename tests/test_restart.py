@@ -173,3 +173,31 @@ def test_coupled_restart_refusals(tmp_path):
     from sphdem.liggghts.run import run_coupled
     with pytest.raises(SceneError, match="YADE backend"):
         run_coupled(scene, tmp_path / "l.h5", {"output.checkpoint_interval": 0.5})
+
+
+def test_a_study_resumes_an_interrupted_case_from_its_checkpoint(tmp_path, monkeypatch):
+    """sphdem study: a case whose file says 'running' and which left a checkpoint pair is continued with
+    --restart (its log appended to); one without a pair starts over; a completed one is kept."""
+    import subprocess as sp
+    from sphdem import coupled_checkpoint, study
+    calls = []
+    monkeypatch.setattr(study.subprocess, "run", lambda args, **kw: calls.append(args) or sp.CompletedProcess(args, 0))
+    case = {"case": "c1", "sets": {"liquid.kinematic_viscosity": 0.2}}
+    h5 = tmp_path / "c1.h5"
+
+    def result_file(status):
+        with h5py.File(h5, "w") as f:
+            f.attrs["status"] = status
+
+    result_file("running")
+    study.run_case(case, REPO / "studies" / "mixer" / "scene.json", tmp_path, {}, None)
+    assert "--restart" not in calls[-1]  # no checkpoint: starts over
+    for side in ("liquid", "dem"):
+        path = coupled_checkpoint.liquid_path(h5, 500) if side == "liquid" else coupled_checkpoint.dem_path(h5, 500)
+        path.write_bytes(b"")
+    study.run_case(case, REPO / "studies" / "mixer" / "scene.json", tmp_path, {}, None)
+    assert calls[-1][-1] == "--restart"
+    result_file("completed")
+    n = len(calls)
+    assert study.run_case(case, REPO / "studies" / "mixer" / "scene.json", tmp_path, {}, None)["reused"]
+    assert len(calls) == n
