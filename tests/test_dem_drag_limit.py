@@ -72,17 +72,17 @@ def relative_velocity_history(tmp_path, ratio: float, steps: int = 40) -> np.nda
 
 @pytest.mark.parametrize("ratio", [1.9, 2.1])
 def test_the_limit_is_where_the_coupled_loop_turns_unstable(tmp_path, ratio):
-    # The linear estimate multiplies the relative velocity by |1 - ratio| per step: 0.9^40 = 0.015 and
-    # 1.1^40 = 45 over 40 steps (the liquid's own response changes this little: the sphere's mass is a
-    # small part of the liquid it drags). Measured: 0.002 and 5.7 of the start. Bounds: below 0.1 and
-    # above 2, each far from the other side's behaviour.
+    # With the liquid held still, the relative velocity would be multiplied by |1 - ratio| per step:
+    # 0.9^40 = 0.015 and 1.1^40 = 45 over 40 steps. The liquid around the sphere follows it a little and
+    # changes the rates (measured: 0.002 and 5.7 of the start), not the side of 2 they fall on. Bounds:
+    # below 0.1 and above 2, each far from the other side's behaviour.
     history = relative_velocity_history(tmp_path, ratio)
     growth = abs(history[-1]) / 0.01
     if ratio < 2:
         assert growth < 0.1, history
     else:
         assert growth > 2.0, history
-    assert np.all(np.sign(history[1:]) != np.sign(history[:-1])) or ratio < 2  # overshoots every step
+        assert np.all(np.sign(history[1:]) != np.sign(history[:-1])), history  # overshoots every step
 
 
 def test_a_run_beyond_the_limit_stops_in_its_first_step_with_the_diagnosis(tmp_path):
