@@ -63,6 +63,7 @@ class CoupledLiquid:
         self.next_series = self.next_snap = 0.0
         self.bodies = self.forces = self.recorder = None
         self.n_sub = 1
+        self.logged_sub = (0, "")  # (sub-steps per DEM step, bound) last written to the log
         self._init_reach()
         self.selected = None
         self.dem_dt = float("nan")
@@ -141,8 +142,17 @@ class CoupledLiquid:
         if self.snap_dt > 0 and sim.time >= self.next_snap * (1 - 1e-12):
             self.result_file.snapshot(sim)
             self.next_snap += self.snap_dt
-        limit = sim.stable_limit()[0] * self.courant_ratio
-        self.n_sub = max(1, math.ceil(dem_dt / limit * (1 - 1e-12)))
+        limit, bound = sim.stable_limit()
+        limit *= self.courant_ratio
+        n_sub = max(1, math.ceil(dem_dt / limit * (1 - 1e-12)))
+        last_n, last_bound = self.logged_sub
+        if bound != last_bound or not 0.8 * last_n <= n_sub <= 1.25 * last_n:
+            # Said when the sub-cycling starts, changes its bound or changes by more than 25 %, so the log
+            # shows what holds the liquid back without a line per step.
+            log(f"t = {sim.time:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
+                f"(its step {limit:.3g} s, set by the {bound})")
+            self.logged_sub = (n_sub, bound)
+        self.n_sub = n_sub
         tau = dem_dt / self.n_sub
         for _ in range(self.n_sub - 1):  # spheres move kinematically during the liquid's sub-steps
             self._begin_substep(tau)
