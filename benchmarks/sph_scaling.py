@@ -148,18 +148,14 @@ def plot(rows: list[dict], path: Path) -> None:
         if threads == 1:
             ax2.plot(n, [r["peak_bytes_per_particle"] for r in sel], "o-", label="peak RSS delta")
             ax2.plot(n, [r["steady_bytes_per_particle"] for r in sel], "o--", label="RSS after run")
-    ax1.set_xscale("log")
-    ax1.set_xlabel("liquid particles")
-    ax1.set_ylabel("µs per particle-step")
-    ax1.set_ylim(bottom=0)
-    ax1.set_title("sphdem SPH, 3-D dam break")
-    ax1.legend(fontsize=7)
-    ax2.set_xscale("log")
-    ax2.set_xlabel("liquid particles")
-    ax2.set_ylabel("bytes per particle (liquid + wall)")
-    ax2.set_ylim(bottom=0)
-    ax2.set_title("memory (1 thread)")
-    ax2.legend(fontsize=7)
+    for ax, ylabel, title in ((ax1, "µs per particle-step", "sphdem SPH, 3-D dam break"),
+                              (ax2, "bytes per particle (liquid + wall)", "memory (1 thread)")):
+        ax.set_xscale("log")
+        ax.set_xlabel("liquid particles")
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(bottom=0)
+        ax.set_title(title)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
