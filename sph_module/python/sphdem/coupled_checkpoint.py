@@ -17,7 +17,7 @@ import math
 import re
 from pathlib import Path
 
-from sphdem import _core
+from sphdem import _core, scene as scene_mod
 
 KEEP = 2  # generations kept per side: the newest complete pair is then always on disk
 _NAME = re.compile(r"\.checkpoint\.(\d+)\.(liquid|dem)(\..+)$")
@@ -33,7 +33,7 @@ def every_steps(scene: dict) -> int:
 
 def total_steps(scene: dict) -> int:
     """DEM steps of the whole run (both sides stop checkpointing before the last)."""
-    return int(math.ceil(scene["time"]["end"] / scene["dem"]["dt"] - 1e-9))
+    return scene_mod.dem_steps(scene["time"]["end"], scene["dem"]["dt"])
 
 
 def due(scene: dict, dem_iter: int) -> bool:

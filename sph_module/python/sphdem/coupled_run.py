@@ -8,7 +8,7 @@ from pathlib import Path
 
 from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
-from sphdem.yade.launcher import build_command, mpi_env, run_job
+from sphdem.yade.launcher import build_command, coupled_env, run_job
 
 REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
@@ -20,10 +20,8 @@ def coupled_environment(dem_threads: int) -> dict:
     `-x NAME=VALUE` form did not reach the ranks of the MPMD job in Open MPI 4.1.4 here). The fluid
     program uses one OpenMP thread when YADE runs with two, so that the two processes never ask for
     more cores than the machine has (oversubscription slows coupled runs 100-fold), and both wait
-    passively. An OMP_NUM_THREADS the user set is kept (a restart must use the interrupted run's count to
-    continue bit for bit)."""
-    threads = os.environ.get("OMP_NUM_THREADS") or ("1" if dem_threads > 1 else str(max(1, (os.cpu_count() or 2) - 1)))
-    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+    passively. An OMP_NUM_THREADS the user set is kept (launcher.coupled_env)."""
+    return coupled_env(1 if dem_threads > 1 else max(1, (os.cpu_count() or 2) - 1))
 
 
 def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: int,

@@ -367,3 +367,8 @@ def set_dotted(raw: dict, dotted: str, value) -> None:
         if not isinstance(node, dict):
             raise SceneError(f"override '{dotted}': '{key}' is not a section")
     node[keys[-1]] = value
+
+
+def dem_steps(t: float, dt: float) -> int:
+    """DEM steps of dt [s] that cover t [s]; a step ending within 1e-9 dt of t counts (round-off of t / dt)."""
+    return int(math.ceil(t / dt - 1e-9))

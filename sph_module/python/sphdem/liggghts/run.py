@@ -8,8 +8,6 @@ with the same command. LIGGGHTS' screen output goes to `<out>.liggghts.screen`.
 from __future__ import annotations
 
 import json
-import math
-import os
 import sys
 from pathlib import Path
 
@@ -20,7 +18,7 @@ from sphdem.liggghts import script
 from sphdem.liggghts.liquid import refuse_checkpoints
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.solids import sphere_list
-from sphdem.yade.launcher import mpi_env, run_job
+from sphdem.yade.launcher import coupled_env, run_job
 
 REPO = Path(__file__).resolve().parents[4]
 
@@ -34,8 +32,7 @@ def environment() -> dict:
     small beside its solids (132-1,060 particles in the mixers), and passive OpenMP threads wake up for
     each of a step's parallel regions: measured with 264 liquid particles and 4,860 solids, the liquid
     stage took 2.58 ms per step on 2 threads and 1.27 ms on 1. Set OMP_NUM_THREADS for a large liquid."""
-    threads = os.environ.get("OMP_NUM_THREADS", "1")
-    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+    return coupled_env(1)
 
 
 def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
@@ -48,10 +45,6 @@ def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
         print(f"[sphdem] LIGGGHTS run stopped after {timeout_s} s (wall-clock limit)", file=sys.stderr)
         return 124
     return rc
-
-
-def steps_for(t: float, dt: float) -> int:
-    return int(math.ceil(t / dt - 1e-9))
 
 
 def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
@@ -86,11 +79,11 @@ def coupled_script(scene: dict, scene_path: Path, out: Path) -> str:
             text.append(f"timestep {dt:.17g}")
     script.write_data(data, centres, radii, types, density, lo, hi, n_types)
     text.append(f"fix sphdem_liquid all sphdem/coupling scene {scene_path} out {out}")
-    text.append(f"thermo {max(1, steps_for(0.1, dt))}")
-    steps = steps_for(scene["time"]["end"], dt)
+    text.append(f"thermo {max(1, scene_mod.dem_steps(0.1, dt))}")
+    steps = scene_mod.dem_steps(scene["time"]["end"], dt)
     release = scene["solids"]["release_time"]
     if m is None and release > 0 and not scene["solids"]["fixed"]:
-        held = min(steps, steps_for(release, dt))
+        held = min(steps, scene_mod.dem_steps(release, dt))
         text += ["fix sphdem_hold all setforce 0.0 0.0 0.0", f"run {held}", "unfix sphdem_hold"]
         steps -= held
     if steps > 0:

@@ -14,7 +14,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 
-__all__ = ["RunResult", "CoupledRunError", "CoupledRunTimeout", "mpi_env", "build_command",
+__all__ = ["RunResult", "CoupledRunError", "CoupledRunTimeout", "mpi_env", "coupled_env", "build_command",
            "run_coupled", "parse_summary"]
 
 ROOT_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
@@ -55,6 +55,14 @@ def mpi_env(base=None, extra=None):
         env.update(ROOT_ENV)
     env.update(extra or {})
     return env
+
+
+def coupled_env(default_liquid_threads):
+    """Environment of a coupled job: mpi_env plus passive OpenMP waits, unbuffered Python, and the
+    liquid's OpenMP threads: the user's OMP_NUM_THREADS when set (a restart must keep the interrupted
+    run's count to continue bit for bit), else ``default_liquid_threads``."""
+    threads = os.environ.get("OMP_NUM_THREADS") or str(int(default_liquid_threads))
+    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
 
 
 def build_command(yade_script, fluid_cmd, yade_args=(), *, yade="yade", yade_threads=1,
