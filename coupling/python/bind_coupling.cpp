@@ -47,6 +47,15 @@ void bind_coupling(py::module_& m) {
         "eq 20: Phi = solid / (liquid + solid) of two kernel sums [kg/m^3]; 0 without solid part");
   m.def("darcy_lambda", &darcy_lambda, py::arg("phi"), py::arg("darcy_constant"), py::arg("radius"),
         "eq 19: 1 + C Phi^2 / ((1 - Phi)^3 R^2), Phi clamped to [0, 1 - 1e-6]; C [m^2], R [m]");
+  m.def("drag_correction", &drag_correction, py::arg("phi"), py::arg("viscous_multiplier"),
+        py::arg("kozeny_carman_multiplier"),
+        "F_hat(Phi) = k_visc (1-Phi)^2 (1 + 1.5 sqrt(Phi)) + c_KC 10 Phi/(1-Phi)^2 of the default drag law");
+  m.def("relaxation_factor", &relaxation_factor, py::arg("x"),
+        "(1 - exp(-x)) / x: the factor on a sphere's drag coefficient that makes an explicit DEM step of "
+        "x = K dt / M the exact exponential relaxation");
+  py::enum_<DragLaw>(m, "DragLaw", "liquid-sphere drag law of the coupling")
+      .value("kozeny_carman", DragLaw::kozeny_carman)
+      .value("paper", DragLaw::paper);
   m.def("liquid_equivalent_mass", &liquid_equivalent_mass, py::arg("liquid_rest_density"), py::arg("radius"),
         "eq 15 mass of a sphere: rho_l0 (4/3) pi R^3 [kg]");
 
@@ -63,8 +72,11 @@ void bind_coupling(py::module_& m) {
       .def_readwrite("sound_speed", &CouplingParameters::sound_speed, "c0 [m/s] (Tait law of the solids' pressure)")
       .def_readwrite("kinematic_viscosity", &CouplingParameters::kinematic_viscosity, "nu [m^2/s]")
       .def_readwrite("smoothing_length", &CouplingParameters::smoothing_length, "h [m]")
-      .def_readwrite("darcy_constant", &CouplingParameters::darcy_constant, "C [m^2] of eq 19")
+      .def_readwrite("drag_law", &CouplingParameters::drag_law, "DragLaw (default kozeny_carman)")
+      .def_readwrite("darcy_constant", &CouplingParameters::darcy_constant, "C [m^2] of eq 19 (paper law)")
       .def_readwrite("viscous_multiplier", &CouplingParameters::viscous_multiplier, "k_visc [-]")
+      .def_readwrite("kozeny_carman_multiplier", &CouplingParameters::kozeny_carman_multiplier,
+                     "c_KC [-] of the default drag law (1 = Kozeny-Carman)")
       .def_readwrite("clamp_negative_pressure", &CouplingParameters::clamp_negative_pressure)
       .def("validate", &CouplingParameters::validate);
 
@@ -76,15 +88,31 @@ void bind_coupling(py::module_& m) {
            py::arg("parameters"), py::arg("domain") = py::none(),
            "domain: the Simulation's Domain (needed for periodic axes); attach() sets it itself")
       .def("set_spheres",
-           [](SphDemCoupling& c, DoubleArray position, DoubleArray velocity, DoubleArray radius) {
+           [](SphDemCoupling& c, DoubleArray position, DoubleArray velocity, DoubleArray radius,
+              std::optional<DoubleArray> mass) {
              if (radius.ndim() != 1) throw ParameterError("array 'radius' must be 1-D (n,)");
              const std::size_t n = std::size_t(radius.shape(0));
              check_rows(position, n, 3, "position");
              check_rows(velocity, n, 3, "velocity");
-             c.set_spheres(position.data(), velocity.data(), radius.data(), n);
+             if (mass) check_rows(*mass, n, 1, "mass");
+             c.set_spheres(position.data(), velocity.data(), radius.data(), n, mass ? mass->data() : nullptr);
            },
-           py::arg("position"), py::arg("velocity"), py::arg("radius"),
-           "the spheres of this step: position (n,3) [m], velocity (n,3) [m/s], radius (n,) [m]")
+           py::arg("position"), py::arg("velocity"), py::arg("radius"), py::arg("mass") = py::none(),
+           "the spheres of this step: position (n,3) [m], velocity (n,3) [m/s], radius (n,) [m], DEM mass "
+           "(n,) [kg] or None (0 or inf: not moved by the DEM)")
+      .def("set_dem_time_step", &SphDemCoupling::set_dem_time_step, py::arg("dt"),
+           "DEM step [s] over which the DEM integrates the drag; with the masses it sets the relaxation factor "
+           "(0: none)")
+      .def_property_readonly("dem_time_step", &SphDemCoupling::dem_time_step)
+      .def("set_sphere_other_forces",
+           [](SphDemCoupling& c, std::optional<DoubleArray> force) {
+             if (!force) return c.set_sphere_other_forces(nullptr, 0);
+             check_rows(*force, c.sphere_count(), 3, "force");
+             c.set_sphere_other_forces(force->data(), c.sphere_count());
+           },
+           py::arg("force"),
+           "the DEM's other forces on the spheres this step (n,3) [N] (weight, contacts), or None; with the "
+           "masses and the DEM step, the sphere gets -(1 - phi) of them through the drag (call after set_spheres)")
       .def("attach",
            [](std::shared_ptr<SphDemCoupling> c, Simulation& sim) {
              c->set_domain(sim.config().domain);
@@ -114,7 +142,12 @@ void bind_coupling(py::module_& m) {
       .def_property_readonly("sphere_drag_coefficients",
                              [](const SphDemCoupling& c) { return copy_rows(c.sphere_drag_coefficients(), 1); },
                              "drag coefficient K of each sphere [kg/s], (n,) copy: its drag is K (u - U) in a "
-                             "uniform liquid; an explicit DEM step dt is stable for K dt / m_sphere < 2");
+                             "uniform liquid, relaxation factor included; an explicit DEM step dt is stable "
+                             "for K dt / m_sphere < 2 (always, with the factor)")
+      .def_property_readonly("sphere_relaxation",
+                             [](const SphDemCoupling& c) { return copy_rows(c.sphere_relaxation(), 1); },
+                             "relaxation factor (1 - exp(-x))/x of each sphere's drag, x = K dt / M (1 without "
+                             "masses or DEM step), (n,) copy");
 }
 
 }  // namespace sphdem::coupling

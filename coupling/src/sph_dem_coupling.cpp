@@ -42,6 +42,7 @@ void CouplingParameters::validate() const {
   require_finite_positive("coupling.smoothing_length", smoothing_length, "m");
   require_finite_nonnegative("coupling.darcy_constant", darcy_constant, "m^2 (C of eq 19)");
   require_finite_nonnegative("coupling.viscous_multiplier", viscous_multiplier, "(k_visc)");
+  require_finite_nonnegative("coupling.kozeny_carman_multiplier", kozeny_carman_multiplier, "(c_KC)");
 }
 
 CouplingParameters CouplingParameters::from_fluid(const FluidModel& fluid) {
@@ -65,7 +66,25 @@ SphDemCoupling::SphDemCoupling(const CouplingParameters& parameters, const Domai
 }
 
 std::string SphDemCoupling::name() const {
-  return "SPH-DEM coupling drag bound 0.5/max_i sum_s |c_visc| (eqs 7, 18-19)";
+  return params_.drag_law == DragLaw::paper ? "SPH-DEM coupling drag bound 0.5/max_i sum_s gamma_is (eqs 7, 18-19)"
+                                            : "SPH-DEM coupling drag bound 0.5/max_i sum_s gamma_is (Kozeny-Carman law)";
+}
+
+void SphDemCoupling::set_sphere_other_forces(const double* force, std::size_t count) {
+  if (!force) {
+    other_force_.clear();
+    return;
+  }
+  if (count != radius_.size())
+    throw_parameter("other forces count", double(count), "must equal the sphere count " + std::to_string(radius_.size()));
+  for (std::size_t k = 0; k < 3 * count; ++k)
+    if (!std::isfinite(force[k])) throw_parameter("other force of sphere " + std::to_string(k / 3), force[k], "must be finite");
+  other_force_.assign(force, force + 3 * count);
+}
+
+void SphDemCoupling::set_dem_time_step(double dt) {
+  if (!(std::isfinite(dt) && dt >= 0.0)) throw_parameter("dem.dt", dt, "must be finite and >= 0 s");
+  dem_dt_ = dt;
 }
 
 void SphDemCoupling::set_domain(const Domain& domain) {
@@ -85,7 +104,7 @@ void SphDemCoupling::set_domain(const Domain& domain) {
 }
 
 void SphDemCoupling::set_spheres(const double* position, const double* velocity, const double* radius,
-                                 std::size_t count) {
+                                 std::size_t count, const double* mass) {
   if (count > std::size_t(std::numeric_limits<std::int32_t>::max()))
     throw_parameter("sphere count", count, "must fit a 32-bit index");
   for (std::size_t s = 0; s < count; ++s) {
@@ -97,7 +116,14 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
       if (!std::isfinite(velocity[3 * s + a]))
         throw_parameter("velocity of sphere " + std::to_string(s), velocity[3 * s + a], "must be finite");
     }
+    if (mass && !(mass[s] >= 0.0))
+      throw_parameter("mass of sphere " + std::to_string(s), mass[s], "must be >= 0 kg (0 or inf: not moved by the DEM)");
   }
+  if (mass)
+    dem_mass_.assign(mass, mass + count);
+  else
+    dem_mass_.clear();
+  other_force_.clear();  // belongs to the previous spheres
   position_.assign(position, position + 3 * count);
   velocity_.assign(velocity, velocity + 3 * count);
   radius_.assign(radius, radius + count);
@@ -109,6 +135,7 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   force_.assign(3 * count, 0.0);
   sphere_pressure_.assign(count, 0.0);
   sphere_drag_.assign(count, 0.0);
+  sphere_relaxation_.assign(count, 1.0);
   sphere_density_.assign(count, params_.liquid_rest_density);
   pairs_valid_ = false;  // cached pairs belong to the previous sphere positions
   build_grid();
@@ -467,25 +494,27 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     p_over_rho2[s] = ps / (rhos * rhos);
   }
 
-  // Liquid side: pair accelerations, and minus m_i times each onto its pair slot for the sphere.
-  const std::size_t nt = touched_.size();
-  pair_force_.resize(3 * pair_sphere_.size());
-  // Drag rate of every pair [1/s], also when the drag is explicit: the spheres' drag coefficients
-  // (sphere_drag_coefficients) are built from it.
-  pair_gamma_.assign(pair_sphere_.size(), 0.0);
+  // Liquid side, in three passes: (1) every pair's pressure acceleration and drag rate gamma [1/s]; (2) per
+  // sphere, K = sum m_i gamma and its relaxation factor; (3) the drag with the factored rates. Each pair's
+  // force on the sphere is minus m_i times its contribution to a_i, summed per sphere at the end.
+  const std::size_t nt = touched_.size(), np = pair_sphere_.size();
+  pair_force_.resize(3 * np);
+  pair_gamma_.assign(np, 0.0);
   const double h = params_.smoothing_length, eta2 = 0.01 * h * h;
-  const double nu = params_.kinematic_viscosity, C = params_.darcy_constant, kv = params_.viscous_multiplier;
+  const double nu = params_.kinematic_viscosity, kv = params_.viscous_multiplier;
+  const double C = params_.darcy_constant, ckc = params_.kozeny_carman_multiplier;
+  const bool paper_law = params_.drag_law == DragLaw::paper;
   const double* x = p.position.data();
-  double max_beta = 0.0, max_beta_all = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_beta, max_beta_all) if (nt > 512)
+#pragma omp parallel for schedule(static) if (nt > 512)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
     const double rho_i = p.density[i], mi = p.mass[i];
     const double pi_over_rho2 = p.pressure[i] / (rho_i * rho_i);
     const double phi = phi_[i];
+    // Default law: F_hat depends on Phi_i alone, the same for all pairs of i.
+    const double f_hat = paper_law ? 0.0 : drag_correction(phi, kv, ckc);
     const double* xi = x + 3 * i;
-    const double* ui = uvis + 3 * i;
-    double sum_a[3] = {0, 0, 0}, beta = 0.0, beta_all = 0.0;
+    double sum_a[3] = {0, 0, 0};
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
       const std::int32_t s = pair_sphere_[k];
       const double F = pair_f_[k], ms = mass_[s];
@@ -495,25 +524,80 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
         r2 += d[a] * d[a];
       }
       const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
-      const double cv = kv * darcy_lambda(phi, C, radius_[s]) * ms *
-                        laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]), 1.0 / (r2 + eta2));
+      // cv < 0 in the paper law (x . grad W < 0): a drag towards the sphere's velocity.
+      pair_gamma_[k] = paper_law ? -kv * darcy_lambda(phi, C, radius_[s]) * ms *
+                                       laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]),
+                                                                1.0 / (r2 + eta2))
+                                 : pair_drag_rate(ms * pair_w_[k] / rho_i, nu, radius_[s], f_hat);
       double* fk = &pair_force_[3 * k];
-      const double cv_explicit = implicit_drag_ ? 0.0 : cv;
-      pair_gamma_[k] = -cv;  // cv < 0: a drag towards the sphere's velocity
-      beta += std::abs(cv_explicit);
-      beta_all += std::abs(cv);
       for (int a = 0; a < 3; ++a) {
-        const double ak = cp * d[a] + cv_explicit * (ui[a] - velocity_[3 * s + a]);
+        const double ak = cp * d[a];
         sum_a[a] += ak;
         fk[a] = -mi * ak;
       }
     }
     for (int a = 0; a < 3; ++a) acc[3 * i + a] += sum_a[a];
-    max_beta = std::max(max_beta, beta);
-    max_beta_all = std::max(max_beta_all, beta_all);
   }
 
-#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  // K of each sphere, and the factor that makes the DEM's explicit step an exact exponential relaxation;
+  // with the DEM's other forces, the share (1 - phi) F_other / K that goes through the drag to the liquid.
+  const bool relax = dem_dt_ > 0.0 && dem_mass_.size() == ns;
+  const bool transfer = relax;
+  const bool has_other = other_force_.size() == 3 * ns;
+  transfer_.assign(transfer ? 3 * ns : 0, 0.0);
+#pragma omp parallel for schedule(static) if (np > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    double K = 0.0;
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      K += p.mass[pair_liquid_[k]] * pair_gamma_[k];
+    }
+    const double M = relax ? dem_mass_[s] : 0.0;
+    const double factor = (M > 0.0 && std::isfinite(M)) ? relaxation_factor(K * dem_dt_ / M) : 1.0;
+    sphere_relaxation_[s] = factor;
+    sphere_drag_[s] = factor * K;
+    if (transfer && K > 0.0 && factor < 1.0) {
+      // The forces besides the drag: the DEM's (F_other) and the liquid's pressure force of pass (1).
+      double f[3] = {0, 0, 0};
+      for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q)
+        for (int a = 0; a < 3; ++a) f[a] += pair_force_[3 * sphere_pair_[q] + a];
+      for (int a = 0; a < 3; ++a)
+        transfer_[3 * s + a] = (1.0 - factor) * (f[a] + (has_other ? other_force_[3 * s + a] : 0.0)) / K;
+    }
+  }
+
+  double max_beta = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_beta) if (nt > 512)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    const double mi = p.mass[i];
+    const double* ui = uvis + 3 * i;
+    double sum_a[3] = {0, 0, 0}, beta = 0.0;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      const std::int32_t s = pair_sphere_[k];
+      const double g_raw = pair_gamma_[k];
+      const double g = pair_gamma_[k] = g_raw * sphere_relaxation_[s];
+      beta += g;
+      double* fk = &pair_force_[3 * k];
+      if (transfer) {  // explicit also with the implicit drag: it does not depend on the velocities
+        for (int a = 0; a < 3; ++a) {
+          const double ak = g_raw * transfer_[3 * s + a];
+          sum_a[a] += ak;
+          fk[a] -= mi * ak;
+        }
+      }
+      if (implicit_drag_) continue;  // the solve applies the drag; finish_implicit_drag books its reaction
+      for (int a = 0; a < 3; ++a) {
+        const double ak = -g * (ui[a] - velocity_[3 * s + a]);
+        sum_a[a] += ak;
+        fk[a] -= mi * ak;
+      }
+    }
+    for (int a = 0; a < 3; ++a) acc[3 * i + a] += sum_a[a];
+    max_beta = std::max(max_beta, beta);
+  }
+
+#pragma omp parallel for schedule(static) if (np > 4096)
   for (std::size_t s = 0; s < ns; ++s) {
     double f[3] = {0, 0, 0};
     for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
@@ -521,15 +605,10 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       for (int a = 0; a < 3; ++a) f[a] += fk[a];
     }
     for (int a = 0; a < 3; ++a) force_[3 * s + a] = f[a];
-    double drag = 0.0;
-    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
-      const std::int64_t k = sphere_pair_[q];
-      drag += p.mass[pair_liquid_[k]] * pair_gamma_[k];
-    }
-    sphere_drag_[s] = drag;
   }
-  if (max_beta > 0.0) stable_dt_ = 0.5 / max_beta;
-  explicit_drag_limit_ = max_beta_all > 0.0 ? 0.5 / max_beta_all : std::numeric_limits<double>::infinity();
+  const double inf = std::numeric_limits<double>::infinity();
+  explicit_drag_limit_ = max_beta > 0.0 ? 0.5 / max_beta : inf;
+  stable_dt_ = implicit_drag_ ? inf : explicit_drag_limit_;
   pairs_valid_ = false;  // the next call at other positions must not reuse these pairs
 }
 

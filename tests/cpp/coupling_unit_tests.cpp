@@ -36,7 +36,8 @@ struct Scene {
   CouplingParameters params;
 };
 
-static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int n = 8) {
+static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int n = 8,
+                        DragLaw law = DragLaw::paper) {
   Scene sc;
   const double dx = 0.01, h = 1.3 * dx;
   auto& cp = sc.params;
@@ -44,8 +45,10 @@ static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int
   cp.sound_speed = 20.0;
   cp.kinematic_viscosity = 1e-3;
   cp.smoothing_length = h;
+  cp.drag_law = law;
   cp.darcy_constant = darcy_constant;
   cp.viscous_multiplier = 3.08;
+  cp.kozeny_carman_multiplier = 0.9;
   cp.clamp_negative_pressure = false;  // exercise negative P_s too
   sc.domain.lo = {0, 0, 0};
   sc.domain.hi = {n * dx, n * dx, (n + 1) * dx};
@@ -86,7 +89,8 @@ static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int
   return sc;
 }
 
-// Straight from the paper (eqs 6, 7, 15, 18-20) with the brief's P_s / rho_s rules, no grid, no cache.
+// Straight from the paper (eqs 6, 7, 15, 18-20) with the brief's P_s / rho_s rules, or with the default
+// drag law written out from its definition (darcy.hpp), no grid, no cache.
 struct Reference {
   std::vector<double> density, phi, acc, force, ps, rhos;
   double beta_max = 0.0;
@@ -162,8 +166,14 @@ static Reference reference(const Scene& sc) {
       const double lambda = 1 + cp.darcy_constant * phi * phi / (std::pow(1 - phi, 3) * sc.sr[s] * sc.sr[s]);
       const double xdotgrad = d[0] * gradW[0] + d[1] * gradW[1] + d[2] * gradW[2];
       const double h2 = cp.smoothing_length * cp.smoothing_length;
-      const double cv = cp.viscous_multiplier * lambda * 4 * ms * cp.kinematic_viscosity * xdotgrad /
-                        ((rho_i + r.rhos[s]) * (q * q + 0.01 * h2));
+      double cv = cp.viscous_multiplier * lambda * 4 * ms * cp.kinematic_viscosity * xdotgrad /
+                  ((rho_i + r.rhos[s]) * (q * q + 0.01 * h2));
+      if (cp.drag_law == DragLaw::kozeny_carman) {
+        const double P = std::min(r.phi[i], 1.0 - 1e-6), Q = 1 - P;
+        const double f_hat = cp.viscous_multiplier * Q * Q * (1 + 1.5 * std::sqrt(P)) +
+                             cp.kozeny_carman_multiplier * 10 * P / (Q * Q);
+        cv = -(ms * kern.value(q) / rho_i) * 4.5 * cp.kinematic_viscosity * f_hat / (sc.sr[s] * sc.sr[s]);
+      }
       beta += std::abs(cv);
       for (int a = 0; a < 3; ++a) {
         const double ai = -ms * (p.pressure[i] / (rho_i * rho_i) + r.ps[s] / (r.rhos[s] * r.rhos[s])) * gradW[a] +
@@ -285,11 +295,12 @@ static double max_rel_diff(const std::vector<double>& a, const std::vector<doubl
 }
 
 // n = 6 makes the periodic axes 0.06 m: two cells of >= 2h = 0.026 m, each searched once.
-static void matches_reference(bool periodic, double darcy_constant, int n = 8) {
-  const Scene sc = make_scene(periodic ? 11u : 5u, periodic, darcy_constant, n);
+static void matches_reference(bool periodic, double darcy_constant, int n = 8, DragLaw law = DragLaw::paper) {
+  const Scene sc = make_scene(periodic ? 11u : 5u, periodic, darcy_constant, n, law);
   const Reference ref = reference(sc);
   const Result got = evaluate(sc);
-  const std::string tag_s = std::string(periodic ? "periodic" : "open") + " n=" + std::to_string(n);
+  const std::string tag_s = std::string(periodic ? "periodic" : "open") + " n=" + std::to_string(n) +
+                            (law == DragLaw::paper ? " paper" : " kozeny_carman");
   const char* tag = tag_s.c_str();
   CHECK(got.pairs > 50, "%s: only %zu pairs, scene too sparse", tag, got.pairs);
   // eq 15: rho = liquid sum + sum_s m_s W; boundary entries untouched (bitwise).
@@ -431,13 +442,75 @@ static void spheres_reset_between_density_and_forces() {
         "fallback pair search differs (%.3g)", max_rel_diff(acc, normal.acc));
 }
 
+// The default law's pieces by hand: F_hat at Phi = 0 is k_visc (Stokes); at Phi = 0.5 with k_visc = 0 it is
+// KC's 10 Phi/(1-Phi)^2 = 20; the relaxation factor (1 - e^-x)/x at 0, 1 and 1000.
+static void drag_law_hand_values() {
+  CHECK(drag_correction(0.0, 3.0, 1.0) == 3.0, "F_hat(0) = k_visc");
+  CHECK(close(drag_correction(0.5, 0.0, 1.0), 20.0, 1e-15), "F_hat(0.5) KC term = %.17g", drag_correction(0.5, 0.0, 1.0));
+  CHECK(close(drag_correction(0.25, 1.0, 0.0), 0.5625 * 1.75, 1e-15), "dilute term at 0.25 = %.17g",
+        drag_correction(0.25, 1.0, 0.0));
+  CHECK(std::isfinite(drag_correction(1.0, 1.0, 1.0)) && drag_correction(2.0, 1.0, 1.0) == drag_correction(1.0, 1.0, 1.0),
+        "F_hat clamps Phi below 1");
+  CHECK(relaxation_factor(0.0) == 1.0 && relaxation_factor(-1.0) == 1.0, "no drag: factor 1");
+  CHECK(close(relaxation_factor(1.0), 1.0 - std::exp(-1.0), 1e-15), "phi(1) = %.17g", relaxation_factor(1.0));
+  CHECK(close(relaxation_factor(1e-8), 1.0 - 0.5e-8, 1e-15), "phi(1e-8) = %.17g", relaxation_factor(1e-8));
+  CHECK(close(relaxation_factor(1000.0), 1e-3, 1e-15), "phi(1000) = %.17g", relaxation_factor(1000.0));
+  // Along a bed of equal spheres the pairs of one liquid particle share beta = 4.5 nu Phi F_hat / R^2.
+  CHECK(close(pair_drag_rate(0.5, 2.0, 0.1, 3.0), 0.5 * 4.5 * 2.0 * 3.0 / 0.01, 1e-15), "pair rate");
+}
+
+// With the DEM masses and step, each sphere's pair rates carry phi(K dt / M): the forces are the reference's
+// (factor 1) with the drag part scaled per sphere, K is reported with the factor, and momentum is exact.
+static void relaxation_scales_each_sphere() {
+  const Scene sc = make_scene(17, false, 0.0, 8, DragLaw::kozeny_carman);
+  SphDemCoupling plain(sc.params, sc.domain), relaxed(sc.params, sc.domain);
+  std::vector<double> masses(sc.sr.size());
+  for (std::size_t s = 0; s < masses.size(); ++s) masses[s] = 1e-6 * (1.0 + double(s));  // light: x >> 1
+  masses[2] = std::numeric_limits<double>::infinity();  // a sphere the DEM holds: factor 1
+  plain.set_spheres(sc.sx.data(), sc.sv.data(), sc.sr.data(), sc.sr.size());
+  relaxed.set_spheres(sc.sx.data(), sc.sv.data(), sc.sr.data(), sc.sr.size(), masses.data());
+  const double dt = 1e-3;
+  relaxed.set_dem_time_step(dt);
+  ParticleArrays p1 = sc.p, p2 = sc.p;
+  plain.add_density(p1, p1.density.data());
+  relaxed.add_density(p2, p2.density.data());
+  std::vector<double> a1(3 * sc.p.count, 0.0), a2(3 * sc.p.count, 0.0);
+  plain.add_acceleration(p1, p1.velocity.data(), a1.data());
+  relaxed.add_acceleration(p2, p2.velocity.data(), a2.data());
+  double worst = 0.0, total[3] = {0, 0, 0}, scale = 0.0;
+  bool some_strong = false;
+  for (std::size_t s = 0; s < 4; ++s) {
+    const double K = plain.sphere_drag_coefficients()[s], x = K * dt / masses[s];
+    const double factor = s == 2 ? 1.0 : -std::expm1(-x) / x;
+    some_strong = some_strong || x > 10.0;
+    worst = std::max(worst, std::abs(relaxed.sphere_relaxation()[s] - factor) / factor);
+    worst = std::max(worst, std::abs(relaxed.sphere_drag_coefficients()[s] - factor * K) / (factor * K));
+  }
+  CHECK(some_strong, "the test needs a sphere with K dt / M > 10");
+  CHECK(worst < 1e-13, "relaxation factor or K differ from (1 - e^-x)/x by %.3g", worst);
+  for (std::size_t i = 0; i < sc.p.count; ++i)
+    for (int a = 0; a < 3; ++a) {
+      total[a] += sc.p.mass[i] * a2[3 * i + a];
+      scale += std::abs(sc.p.mass[i] * a2[3 * i + a]);
+    }
+  for (std::size_t s = 0; s < sc.sr.size(); ++s)
+    for (int a = 0; a < 3; ++a) total[a] += relaxed.sphere_forces()[3 * s + a];
+  CHECK(std::max({std::abs(total[0]), std::abs(total[1]), std::abs(total[2])}) < 1e-14 * scale,
+        "relaxed drag: momentum not conserved");
+  CHECK(relaxed.stable_time_step() > plain.stable_time_step(), "the factored drag must relax the liquid's drag bound");
+}
+
 int main() {
   darcy_hand_values();
+  drag_law_hand_values();
   parameter_errors();
   matches_reference(false, 0.0);
   matches_reference(false, 1e-5);
   matches_reference(true, 1e-5);
   matches_reference(true, 1e-5, 6);
+  matches_reference(false, 0.0, 8, DragLaw::kozeny_carman);
+  matches_reference(true, 0.0, 8, DragLaw::kozeny_carman);
+  relaxation_scales_each_sphere();
   dense_spheres_match_reference();
   lambda_is_one_without_darcy();
   far_spheres_do_nothing();

@@ -5,10 +5,15 @@ applies the returned (n, 3) forces [N] in the same DEM step. Per DEM step of len
 
     begin(dt)      records due at the current time; liquid sub-steps when its own stable step is shorter
                    than dt (spheres move kinematically during them); kick + drift of the last sub-step
-    finish(bodies) sphere states at t + dt; liquid rates at t + dt with them (eq 15 density, eq 6 + eq 7 x
-                   lambda forces), kick; returns the equal and opposite forces on the spheres
+    finish(bodies) sphere states at t + dt; liquid rates at t + dt with them (eq 15 density, eq 6 pressure
+                   and the drag law's forces), kick; returns the equal and opposite forces on the spheres,
+                   averaged over the liquid's sub-steps
 
-Both sides thus use forces evaluated at the same instant, and momentum is exchanged exactly. YADE calls
+Both sides thus use forces evaluated at the same instant, and momentum is exchanged exactly: with n
+sub-steps the liquid is kicked by the forces at the end of each, so the DEM gets their mean (the impulse
+the liquid gave over the DEM step, divided by dt). The coupling also gets each sphere's DEM mass and the
+DEM step, so the drag it hands over makes the DEM's explicit step an exact exponential relaxation
+(coupling/include/sphdem/coupling/darcy.hpp, relaxation_factor) at any K dt / M. YADE calls
 begin() before it waits for the spheres (the liquid's kick and drift overlap YADE's step); LIGGGHTS calls
 step() = begin() + finish() from its fix.
 """
@@ -20,7 +25,7 @@ import time as wallclock
 
 import numpy as np
 
-from sphdem import _core, checkpoint, dem_drag_limit
+from sphdem import checkpoint
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
@@ -47,9 +52,12 @@ class CoupledLiquid:
         else:
             self.sim, particles = make_simulation(scene, extra_walls)
             self.coupling, values = make_coupling(scene, self.sim)
-        log(f"{int((particles['kind'] == 0).sum())} liquid particles; k_visc = {values['viscous_multiplier']} "
-            f"({values['viscous_multiplier_source']}), C = {values['darcy_constant']} m^2 "
-            f"({values['darcy_constant_source']}); DEM backend {backend}")
+        law = values["drag_law"]
+        constant = (f"c_KC = {values['kozeny_carman_multiplier']:.4g} ({values['kozeny_carman_multiplier_source']})"
+                    if law == "kozeny_carman" else
+                    f"C = {values['darcy_constant']} m^2 ({values['darcy_constant_source']})")
+        log(f"{int((particles['kind'] == 0).sum())} liquid particles; {law} drag law, k_visc = "
+            f"{values['viscous_multiplier']:.4g} ({values['viscous_multiplier_source']}), {constant}; DEM backend {backend}")
         self.result_file = ResultFile(out_path, scene, particles, self.sim, resume=saved[0]["resume"] if saved else None)
         self.result_file.f.attrs["coupling"] = str(values)
         self.result_file.f.attrs["dem_backend"] = backend
@@ -67,8 +75,9 @@ class CoupledLiquid:
         self._init_reach()
         self.selected = None
         self.dem_dt = float("nan")
+        self.force_sum = None  # sum of the sub-step-end forces of the DEM step under way [N]
+        self.other_forces = None  # the DEM's non-liquid forces on the spheres, estimated (_other_forces) [N]
         self.substeps_total = self.exchanged_total = self.exchanges = 0
-        self.warned_drag = False
         self.explicit_drag_min = math.inf  # smallest explicit drag bound met so far [s]
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
         self.start_wall = self.last_progress = wallclock.perf_counter()
@@ -78,11 +87,30 @@ class CoupledLiquid:
     def start(self, bodies: np.ndarray) -> np.ndarray:
         """The first spheres (no step): liquid rates with them, and the forces on them."""
         self.bodies = np.array(bodies, dtype=float)
+        self._set_masses(self.bodies)
         self._set_spheres(self.bodies)
         self.sim.refresh_rates()
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies))
         self.start_wall = self.last_progress = wallclock.perf_counter()
         return self._forces()
+
+    def _other_forces(self, bodies: np.ndarray) -> np.ndarray:
+        """The DEM's forces on each sphere besides the liquid's (weight, contacts) [N], as the relaxation of
+        the drag needs them: from the DEM's own last step, M (v_new - v_old) / dt minus the liquid force it
+        was handed (both backends step v += dt F / M between two exchanges). Lags one DEM step; the weight
+        alone before the first step."""
+        weight = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]
+        if (self.forces is None or self.bodies is None or len(self.bodies) != len(bodies)
+                or not math.isfinite(self.dem_dt) or self.dem_dt <= 0):
+            return weight
+        return self.sphere_mass[:, None] * (bodies[:, 3:6] - self.bodies[:, 3:6]) / self.dem_dt - self.forces
+
+    def _set_masses(self, bodies: np.ndarray) -> None:
+        """The DEM masses [kg] and step [s] the coupling needs for the drag's relaxation factor (the step is
+        set again by every begin(); the scene's, when it has one, serves the first exchange)."""
+        self.sphere_mass = self.scene["solids"]["density"] * (4.0 / 3.0) * math.pi * np.asarray(bodies)[:, 6] ** 3
+        if self.scene["dem"]["dt"]:
+            self.coupling.set_dem_time_step(self.scene["dem"]["dt"])
 
     def _init_reach(self) -> None:
         self.liquid_mask = np.asarray(self.sim.kind) == 0
@@ -96,6 +124,7 @@ class CoupledLiquid:
         self.sim = sim
         self.coupling, self.coupling_values = make_coupling(self.scene, sim)
         self._init_reach()
+        self._set_masses(arrays["bodies"])
         self._set_spheres(arrays["bodies"])
         sim.refresh_rates()
 
@@ -123,6 +152,7 @@ class CoupledLiquid:
                     "exchanges", "wall_before", "explicit_drag_min"):
             setattr(self, key, counters[key])
         self.bodies, self.forces = arrays["bodies"], arrays["forces"]
+        self._set_masses(self.bodies)
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies), resume=True)
         if self.side:
             self.side.next_frame, self.side.last_index = counters["next_frame"], counters["last_index"]
@@ -153,27 +183,33 @@ class CoupledLiquid:
                 f"(its step {limit:.3g} s, set by the {bound})")
             self.logged_sub = (n_sub, bound)
         self.n_sub = n_sub
+        self.coupling.set_dem_time_step(dem_dt)
         tau = dem_dt / self.n_sub
+        self.force_sum = np.zeros((len(self.bodies), 3))
         for _ in range(self.n_sub - 1):  # spheres move kinematically during the liquid's sub-steps
             self._begin_substep(tau)
             self.bodies[:, 0:3] += tau * self.bodies[:, 3:6]
             self._set_spheres(self.bodies)
             sim.end_step()
+            self.force_sum += self._forces()  # the liquid was kicked with these: the DEM gets their share
         self._begin_substep(tau)
 
     def finish(self, bodies: np.ndarray) -> np.ndarray:
         # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
         # step, which the next begin() may move kinematically.
-        self.bodies = np.asarray(bodies, dtype=float)
+        bodies = np.asarray(bodies, dtype=float)
+        self.other_forces = self._other_forces(bodies)
+        self.bodies = bodies
         self._set_spheres(self.bodies)
         self.sim.end_step()
         self.substeps_total += self.n_sub
         self.exchanged_total += len(self.bodies)
         self.exchanges += 1
         forces = self._forces()
+        if self.n_sub > 1 and self.force_sum is not None and self.force_sum.shape == forces.shape:
+            forces = self.forces = (self.force_sum + forces) / self.n_sub
         # What an explicit drag would have needed (with the implicit solver it does not bound the step).
         self.explicit_drag_min = min(self.explicit_drag_min, self.coupling.explicit_drag_limit)
-        self._check_dem_drag(dem_step=self.dem_dt)
         self._progress()
         return forces
 
@@ -216,7 +252,17 @@ class CoupledLiquid:
         wasted. Periodic domains hand over every sphere (the box test ignores images)."""
         self.selected = self._in_reach(bodies)
         b = bodies if self.selected is None else bodies[self.selected]
-        self.coupling.set_spheres(b[:, 0:3], b[:, 3:6], b[:, 6])
+        solids = self.scene["solids"]
+        held = solids["fixed"] or self.sim.time < solids["release_time"]
+        mass = None
+        if not held and len(getattr(self, "sphere_mass", ())) == len(bodies):
+            mass = self.sphere_mass if self.selected is None else self.sphere_mass[self.selected]
+        self.coupling.set_spheres(b[:, 0:3], b[:, 3:6], b[:, 6], mass)
+        if mass is not None:
+            other = getattr(self, "other_forces", None)
+            if other is None or len(other) != len(bodies):
+                other = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]
+            self.coupling.set_sphere_other_forces(other if self.selected is None else other[self.selected])
 
     def _in_reach(self, bodies: np.ndarray) -> np.ndarray | None:
         if self.periodic:
@@ -238,26 +284,6 @@ class CoupledLiquid:
             f = full
         self.forces = f
         return self.forces
-
-    def _check_dem_drag(self, dem_step: float) -> None:
-        """Stops the run when the DEM cannot integrate the liquid's drag on a sphere stably
-        (sphdem/dem_drag_limit.py); warns once when it overshoots."""
-        solids = self.scene["solids"]
-        if solids["fixed"] or not math.isfinite(dem_step) or self.sim.time < solids["release_time"]:
-            return  # fixed or held spheres do not move under the drag
-        drag = np.asarray(self.coupling.sphere_drag_coefficients)
-        if len(drag) == 0:
-            return
-        bodies = self.bodies if self.selected is None else self.bodies[self.selected]
-        ratio, mass = dem_drag_limit.ratio(drag, bodies[:, 6], solids["density"], dem_step)
-        worst = int(np.argmax(ratio))
-        if ratio[worst] > dem_drag_limit.OVERSHOOT and not self.warned_drag:
-            log("warning: " + dem_drag_limit.overshoot_message(ratio[worst], drag[worst], mass[worst]))
-            self.warned_drag = True
-        if ratio[worst] > dem_drag_limit.STABLE:
-            index = worst if self.selected is None else int(self.selected[worst])
-            raise _core.InstabilityError(dem_drag_limit.limit_message(
-                self.sim.time, index, bodies[worst, 0:3], drag[worst], mass[worst], ratio[worst], dem_step))
 
     def _progress(self) -> None:
         now = wallclock.perf_counter()

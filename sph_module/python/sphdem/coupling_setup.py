@@ -9,8 +9,10 @@ def make_coupling(scene: dict, sim) -> tuple:
     """(SphDemCoupling attached to `sim`, the resolved coupling values with their sources)."""
     values = coupling_values(scene)
     params = _core.CouplingParameters.from_fluid(sim.config.fluid)
+    params.drag_law = getattr(_core.DragLaw, values["drag_law"])
     params.darcy_constant = values["darcy_constant"]
     params.viscous_multiplier = values["viscous_multiplier"]
+    params.kozeny_carman_multiplier = values["kozeny_carman_multiplier"]
     params.validate()
     coupling = _core.SphDemCoupling(params)
     coupling.attach(sim)

@@ -89,9 +89,14 @@ SCHEMA = {
                               "lattice do not match)"),
     },
     "coupling": {
-        "viscous_multiplier": ("calibrated", "k_visc multiplying the SPH-DEM viscous force; a number or "
-                                             "'calibrated' (studies/calibration/coupling.json)"),
-        "darcy_constant": ("calibrated", "C of eq 19 [m^2]; a number or 'calibrated'"),
+        "drag_law": ("kozeny_carman", "'kozeny_carman': per sphere 6 pi mu R (1 - Phi) F_hat(Phi) (u - U), Stokes "
+                                      "for a lone sphere, Kozeny-Carman in a bed, independent of h (docs/coupling.md); "
+                                      "'paper': eq 7 x lambda(Phi) of eq 19 x k_visc, as printed"),
+        "viscous_multiplier": ("calibrated", "k_visc [-]: the lone sphere's Stokes term (paper law: eq 7's "
+                                             "multiplier); a number or 'calibrated' (studies/calibration/coupling.json)"),
+        "kozeny_carman_multiplier": ("calibrated", "c_KC [-] of the Kozeny-Carman term (1 = Kozeny-Carman's 180/d^2); "
+                                                   "a number or 'calibrated'"),
+        "darcy_constant": ("calibrated", "C of eq 19 [m^2], paper law only; a number or 'calibrated'"),
         "reach_update_steps": (0, "exchange only spheres within reach of the liquid, refreshed every N "
                                   "DEM steps; 0 = exchange every sphere"),
     },
@@ -318,7 +323,9 @@ def validate(raw: dict) -> dict:
                              "(lattice spheres must not overlap)")
         sol["lattices"][k] = lat
     cp = s["coupling"]
-    for key in ("viscous_multiplier", "darcy_constant"):
+    if cp["drag_law"] not in ("kozeny_carman", "paper"):
+        raise SceneError(f"scene key 'coupling.drag_law' = {cp['drag_law']!r}: must be 'kozeny_carman' or 'paper'")
+    for key in ("viscous_multiplier", "kozeny_carman_multiplier", "darcy_constant"):
         if cp[key] != "calibrated":
             cp[key] = _number(cp[key], f"coupling.{key}", nonnegative=True)
     if not isinstance(cp["reach_update_steps"], int) or cp["reach_update_steps"] < 0:

@@ -11,8 +11,13 @@ import numpy as np
 from sphdem.scene import SceneError
 
 CALIBRATION_FILE = Path(__file__).resolve().parents[3] / "studies" / "calibration" / "coupling.json"
-# The paper's values (section 3): used when no calibration has been run yet.
-PAPER_VALUES = {"viscous_multiplier": 3.08, "darcy_constant": 8.07e-7}
+# Used when no calibration has been run yet for a drag law: the paper's values (section 3) for its own law;
+# for the default law, the Stokes and Kozeny-Carman terms as they stand (no correction).
+UNCALIBRATED = {
+    "kozeny_carman": {"viscous_multiplier": 1.0, "kozeny_carman_multiplier": 1.0, "darcy_constant": 0.0},
+    "paper": {"viscous_multiplier": 3.08, "kozeny_carman_multiplier": 0.0, "darcy_constant": 8.07e-7},
+}
+COUPLING_KEYS = ("viscous_multiplier", "kozeny_carman_multiplier", "darcy_constant")
 
 
 def sphere_list(scene: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -35,15 +40,17 @@ def sphere_list(scene: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coupling_values(scene: dict, calibration_file: Path = CALIBRATION_FILE) -> dict:
-    """viscous_multiplier and darcy_constant, resolving 'calibrated' from the calibration file (or the
-    paper's values when it does not exist yet); the result says where each value came from."""
-    calibrated = PAPER_VALUES | {"source": "paper (no calibration file)"}
+    """The drag law and its constants, resolving 'calibrated' from the drag law's section of the
+    calibration file (or UNCALIBRATED when there is none); the result says where each value came from."""
+    law = scene["coupling"]["drag_law"]
+    calibrated = UNCALIBRATED[law] | {"source": f"uncalibrated defaults ({law} law: no calibration file section)"}
     if calibration_file.exists():
-        data = json.loads(calibration_file.read_text())
-        calibrated = {**PAPER_VALUES, **{k: data[k] for k in PAPER_VALUES if k in data},
-                      "source": str(calibration_file)}
-    out = {}
-    for key in PAPER_VALUES:
+        section = json.loads(calibration_file.read_text()).get(law)
+        if section:
+            calibrated = {**UNCALIBRATED[law], **{k: section[k] for k in COUPLING_KEYS if k in section},
+                          "source": f"{calibration_file} [{law}]"}
+    out = {"drag_law": law}
+    for key in COUPLING_KEYS:
         value = scene["coupling"][key]
         out[key] = calibrated[key] if value == "calibrated" else value
         out[key + "_source"] = calibrated["source"] if value == "calibrated" else "scene"

@@ -1,6 +1,7 @@
 // Small pure functions of the SPH-DEM coupling (Zhu, Wu & Yin 2021, sec 2.3), kept apart so they can be
-// unit-tested by hand values: the solid fraction of eq 20, the Darcy multiplier of eq 19 and the liquid
-// mass that a sphere stands for in eq 15.
+// unit-tested by hand values: the solid fraction of eq 20, the paper's Darcy multiplier of eq 19, the
+// scale-free drag law that replaces it by default, the DEM-step relaxation factor and the liquid mass
+// that a sphere stands for in eq 15.
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,38 @@ inline double darcy_lambda(double phi, double darcy_constant, double radius) {
   const double p = std::min(std::max(phi, 0.0), max_solid_fraction);
   const double q = 1.0 - p;
   return 1.0 + darcy_constant * p * p / (q * q * q * radius * radius);
+}
+
+// The default drag law ("kozeny_carman"), per sphere: F = 6 pi mu R (1 - Phi)(u - U) F_hat(Phi), with
+//   F_hat(Phi) = k_visc (1 - Phi)^2 (1 + 1.5 sqrt(Phi)) + c_KC 10 Phi / (1 - Phi)^2.
+// The second term is Kozeny-Carman exactly: a bed of spheres with this drag and no other has the
+// permeability k = d^2 (1 - Phi)^3 / (180 Phi^2) = R^2 (1 - Phi)^3 / (45 Phi^2) when c_KC = 1. The first is
+// the isolated sphere's Stokes drag (F_hat -> k_visc at Phi -> 0), fading with (1 - Phi)^2 as in the
+// Stokes-flow fits of van der Hoef, Beetstra & Kuipers (2005), so that it adds <= 10 % to KC for
+// Phi >= 0.35. Written per liquid particle (liquid volume fraction 1 - Phi, interstitial velocity u), the
+// drag rate of liquid particle i is beta_i = 4.5 nu Phi_i F_hat(Phi_i) / R^2: the pairs share it with
+// weights m_s W_is / rho_i, whose sum is Phi_i (eq 20), so no second factor of Phi enters and nothing
+// depends on h. Phi is clamped to [0, max_solid_fraction].
+inline double drag_correction(double phi, double viscous_multiplier, double kozeny_carman_multiplier) {
+  const double p = std::min(std::max(phi, 0.0), max_solid_fraction);
+  const double q = 1.0 - p;
+  return viscous_multiplier * q * q * (1.0 + 1.5 * std::sqrt(p)) + kozeny_carman_multiplier * 10.0 * p / (q * q);
+}
+
+// The drag rate [1/s] of one liquid-sphere pair under the default law: (m_s W_is / rho_i) 4.5 nu F_hat / R^2.
+// m_s W_is / rho_i is the pair's share of Phi_i (eq 20); nu [m^2/s], R [m].
+inline double pair_drag_rate(double phi_share, double nu, double radius, double f_hat) {
+  return phi_share * 4.5 * nu * f_hat / (radius * radius);
+}
+
+// The DEM integrates a sphere's drag K (u - U) over its step dt explicitly: U' - u = (U - u)(1 - x),
+// x = K dt / M, which overshoots for x > 1 and grows for x > 2. Handing it K phi(x) instead, with
+// phi(x) = (1 - exp(-x)) / x, makes the explicit step the exact exponential relaxation
+// U' - u = (U - u) exp(-x) for any x (the liquid then books the same K phi). phi -> 1 - x/2 as x -> 0.
+inline double relaxation_factor(double x) {
+  if (!(x > 0.0)) return 1.0;
+  if (x < 1e-6) return 1.0 - 0.5 * x;
+  return -std::expm1(-x) / x;
 }
 
 // The mass a sphere contributes to the liquid density in eq 15: the LIQUID mass of its volume,

@@ -1,6 +1,7 @@
 // Two-way SPH-DEM coupling of Zhu, Wu & Yin (2021), sec 2.3, as an ExternalTerm of the SPH core. The solids
-// are spheres handed over by a DEM backend every step (positions, velocities, radii; SI); nothing here
-// knows which DEM code that is. Only liquid particles (ParticleKind::fluid) interact with spheres.
+// are spheres handed over by a DEM backend every step (positions, velocities, radii, and optionally the
+// DEM masses; SI); nothing here knows which DEM code that is. Only liquid particles
+// (ParticleKind::fluid) interact with spheres.
 //
 // Per step, at the positions of the core's compute_rates():
 //  add_density      eq 15: rho_i += sum_s m_s W(|x_i - X_s|), m_s = rho_l0 (4/3) pi R_s^3 (liquid mass of
@@ -11,20 +12,28 @@
 //                   its centre), rho_s the inverse Tait law of P_s; a sphere without liquid neighbours
 //                   has P_s = 0, rho_s = rho_l0 and feels no force. For each liquid-sphere pair within 2h:
 //                     pressure, eq 6:  a_i += -m_s (P_i/rho_i^2 + P_s/rho_s^2) grad_i W_is
-//                     viscous, eq 7 in the Lo & Shao form the paper cites (eq 7 as printed omits u_is),
-//                     times lambda(Phi_i) of eqs 18-19 and the multiplier k_visc:
-//                       a_i += k_visc lambda 4 m_s nu (x_is . grad_i W_is) / ((rho_i + rho_s)(r^2 + 0.01 h^2))
-//                              (u_i - U_s)
+//                     drag:            a_i += -gamma_is (u_i - U_s), gamma_is >= 0 [1/s], by the drag law:
+//                       "kozeny_carman" (default, darcy.hpp): gamma_is = (m_s W_is / rho_i) 4.5 nu F_hat(Phi_i)
+//                         / R_s^2, so that liquid particle i feels beta_i = 4.5 nu Phi_i F_hat / R^2: Stokes
+//                         drag for a lone sphere, Kozeny-Carman's permeability in a bed, independent of h;
+//                       "paper": eq 7 in the Lo & Shao form the paper cites (eq 7 as printed omits u_is),
+//                         times lambda(Phi_i) of eqs 18-19 and k_visc:
+//                         gamma_is = -k_visc lambda 4 m_s nu (x_is . grad_i W_is) / ((rho_i + rho_s)(r^2 + 0.01 h^2))
 //                   and the sphere receives exactly -m_i times that contribution, so liquid + solids
 //                   conserve linear momentum to round-off. Torque is ignored, as in the paper.
+//  DEM relaxation   with the DEM masses M_s and step dt given, every pair rate of sphere s is multiplied
+//                   by phi(K_s dt / M_s) (darcy.hpp), K_s = sum_i m_i gamma_is, and the sphere also gets
+//                   -(1 - phi)(F_other + F_p): F_p its eq 6 pressure force, F_other the DEM's other forces
+//                   on it (weight, contacts; an estimate the backend hands over). The DEM's explicit step
+//                   v' = v + dt (F_other + F)/M is then the exact solution of
+//                   M dv/dt = F_other + F_p + K (u - v) over dt for constant forces and u, at any K dt / M:
+//                   no overshoot, and the right slip (F_other + F_p) / K in steady state. The liquid books
+//                   the opposite of both parts, the second shared among the sphere's pairs by their drag
+//                   (m_i gamma_is / K_s), so momentum stays exact.
 //  (implicit)       with the core's implicit viscosity the drag leaves add_acceleration: its rates go to
 //                   the backward-Euler solve and its reaction is booked from the solved velocities.
-//                   The sphere velocities are held over the step, so this is unconditionally stable on
-//                   the liquid side only: the DEM integrates the reaction explicitly, and where the drag
-//                   dominates and a liquid particle outweighs its spheres (m_i > M_s) the relative
-//                   velocity can flip sign each step. No DEM-side guard exists yet.
-//  stable_time_step dt <= 0.5 / max_i beta_i, beta_i = sum_s |viscous coefficient of (u_i - U_s)|: the
-//                   explicit bound of the drag on the liquid side (the sphere side is the DEM's business).
+//  stable_time_step dt <= 0.5 / max_i beta_i, beta_i = sum_s gamma_is: the explicit bound of the drag on
+//                   the liquid side (none when the drag is implicit).
 //
 // Neighbours: a linked-cell grid over the spheres (cells >= 2h), rebuilt in set_spheres(), queried once
 // per liquid particle in add_density(); W and (dW/dr)/r of every pair are cached for add_acceleration()
@@ -49,18 +58,24 @@ namespace sphdem::coupling {
 
 // SI throughout. The four liquid quantities have no default on purpose: they must match the liquid's
 // FluidModel (from_fluid() copies them), or the solids would see another kernel and another EOS.
+// How the liquid-sphere drag is modelled (see the header comment). Both keep eq 6 for the pressure.
+enum class DragLaw { kozeny_carman, paper };
+
 struct CouplingParameters {
   double liquid_rest_density = 0.0;  // rho_l0 [kg/m^3] (eq 15 mass, Tait rest density)
   double sound_speed = 0.0;          // c0 [m/s] of the Tait law that gives rho_s from P_s
   double kinematic_viscosity = 0.0;  // nu [m^2/s] in eq 7 (0 switches the drag off)
   double smoothing_length = 0.0;     // h [m]; cubic spline, support 2h, as the liquid
-  double darcy_constant = 0.0;       // C [m^2] of eq 19 (paper: 8.07e-7 with R = 0.5 m); 0 = lambda 1
-  double viscous_multiplier = 1.0;   // k_visc [-] (paper: ~3.08 for its settling sphere)
+  DragLaw drag_law = DragLaw::kozeny_carman;
+  double viscous_multiplier = 1.0;   // k_visc [-]: the lone sphere's Stokes term (paper law: eq 7's multiplier,
+                                     // ~3.08 for the paper's settling sphere)
+  double kozeny_carman_multiplier = 1.0;  // c_KC [-] of the default law; 1 = Kozeny-Carman's 180 / d^2
+  double darcy_constant = 0.0;       // C [m^2] of eq 19, paper law only (paper: 8.07e-7 with R = 0.5 m)
   bool clamp_negative_pressure = true;  // P_s >= 0, as the liquid's clamp
 
   // Throws ParameterError naming the parameter.
   void validate() const;
-  // rho0, c0, nu, h and the pressure clamp of the liquid; C = 0, k_visc = 1.
+  // rho0, c0, nu, h and the pressure clamp of the liquid; default drag law, k_visc = c_KC = 1, C = 0.
   static CouplingParameters from_fluid(const FluidModel& fluid);
 };
 
@@ -85,9 +100,18 @@ class SphDemCoupling : public ExternalTerm {
   void add_implicit_drag(const ParticleArrays& particles, double* rate, double* target) const override;
   void finish_implicit_drag(const ParticleArrays& particles, const double* velocity) override;
 
-  // The solids of this step: position and velocity 3 per sphere (xyz interleaved), radius 1 per sphere;
-  // SI. Copied; the grid is rebuilt here. Throws ParameterError for a non-finite value or radius <= 0.
-  void set_spheres(const double* position, const double* velocity, const double* radius, std::size_t count);
+  // The solids of this step: position and velocity 3 per sphere (xyz interleaved), radius 1 per sphere,
+  // and optionally the DEM mass 1 per sphere [kg] (nullptr, 0 or inf: a sphere the DEM does not move,
+  // whose drag needs no relaxation factor); SI. Copied; the grid is rebuilt here. Throws ParameterError
+  // for a non-finite value, radius <= 0 or a negative mass.
+  void set_spheres(const double* position, const double* velocity, const double* radius, std::size_t count,
+                   const double* mass = nullptr);
+  // The DEM step [s] over which the DEM integrates the drag (0: no relaxation factor, the drag as is).
+  void set_dem_time_step(double dt);
+  // The DEM's other forces on each sphere this step [N], 3 per sphere, for the relaxation (an estimate:
+  // the backend reconstructs them from the DEM's last step). nullptr: zero. Call after set_spheres().
+  void set_sphere_other_forces(const double* force, std::size_t count);
+  double dem_time_step() const { return dem_dt_; }
   void set_domain(const Domain& domain);
 
   const CouplingParameters& parameters() const { return params_; }
@@ -102,9 +126,12 @@ class SphDemCoupling : public ExternalTerm {
   const std::vector<double>& sphere_pressure() const { return sphere_pressure_; }
   const std::vector<double>& sphere_density() const { return sphere_density_; }
   // Drag coefficient K of each sphere from the last add_acceleration() [kg/s]: the sum over its pairs of
-  // m_i x (drag rate), so its drag is K (u - U) for a uniform liquid velocity u. A DEM that integrates
-  // this drag explicitly over dt is stable only for K dt / m_sphere < 2.
+  // m_i x (drag rate), so its drag is K (u - U) for a uniform liquid velocity u; the relaxation factor,
+  // when set, is included. A DEM that integrates K explicitly over dt is stable only for K dt / M < 2;
+  // with the factor, K dt / M = 1 - exp(-x) < 1 always.
   const std::vector<double>& sphere_drag_coefficients() const { return sphere_drag_; }
+  // The relaxation factor phi(x) of each sphere from the last add_acceleration() (1 without masses/dt).
+  const std::vector<double>& sphere_relaxation() const { return sphere_relaxation_; }
   // Liquid-sphere pairs within 2h found at the last add_density() (or add_acceleration() rebuild).
   std::size_t pair_count() const { return pair_sphere_.size(); }
 
@@ -129,8 +156,11 @@ class SphDemCoupling : public ExternalTerm {
   double support2_;
 
   // Spheres (positions wrapped on periodic axes) and their eq 15 masses.
-  std::vector<double> position_, velocity_, radius_, mass_;
-  std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_;
+  std::vector<double> position_, velocity_, radius_, mass_, dem_mass_;
+  std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_, sphere_relaxation_;
+  std::vector<double> other_force_;   // F_other, 3 per sphere (empty: zero)
+  std::vector<double> transfer_;      // (1 - phi) F_other / K [m/s^2 per 1/s], 3 per sphere
+  double dem_dt_ = 0.0;
 
   // Linked cells over the spheres; non-periodic axes span the spheres' bounding box.
   double cell_origin_[3] = {0, 0, 0}, cell_width_[3] = {1, 1, 1}, inv_cell_width_[3] = {1, 1, 1};
