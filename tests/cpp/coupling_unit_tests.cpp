@@ -498,6 +498,41 @@ static void relaxation_scales_each_sphere() {
   CHECK(std::max({std::abs(total[0]), std::abs(total[1]), std::abs(total[2])}) < 1e-14 * scale,
         "relaxed drag: momentum not conserved");
   CHECK(relaxed.stable_time_step() > plain.stable_time_step(), "the factored drag must relax the liquid's drag bound");
+
+  // With the DEM's other forces F_o as well: the DEM's explicit step v' = v + dt (F_o + F)/M must be the exact
+  // solution of M dv/dt = F_o + F_plain(v) over dt, F_plain = F_p + K (u - v) the factor-free force (linear
+  // in v). That is F = phi (F_plain + F_o) - F_o per sphere, phi = (1 - e^-x)/x.
+  std::vector<double> other(3 * sc.sr.size());
+  for (std::size_t k = 0; k < other.size(); ++k) other[k] = 1e-4 * (double(k % 5) - 2.0);
+  SphDemCoupling full(sc.params, sc.domain);
+  full.set_spheres(sc.sx.data(), sc.sv.data(), sc.sr.data(), sc.sr.size(), masses.data());
+  full.set_sphere_other_forces(other.data(), sc.sr.size());
+  full.set_dem_time_step(dt);
+  ParticleArrays p3 = sc.p;
+  full.add_density(p3, p3.density.data());
+  std::vector<double> a3(3 * sc.p.count, 0.0);
+  full.add_acceleration(p3, p3.velocity.data(), a3.data());
+  double err = 0.0, ref_scale = 0.0;
+  for (std::size_t s = 0; s < 4; ++s) {
+    const double factor = relaxed.sphere_relaxation()[s];
+    for (int a = 0; a < 3; ++a) {
+      const double expect = factor * (plain.sphere_forces()[3 * s + a] + other[3 * s + a]) - other[3 * s + a];
+      err = std::max(err, std::abs(full.sphere_forces()[3 * s + a] - expect));
+      ref_scale = std::max(ref_scale, std::abs(plain.sphere_forces()[3 * s + a]) + std::abs(other[3 * s + a]));
+    }
+  }
+  CHECK(err < 1e-12 * ref_scale, "relaxed force with other forces differs from phi (F + F_o) - F_o by %.3g of %.3g",
+        err, ref_scale);
+  double sum3[3] = {0, 0, 0}, scale3 = 0.0;
+  for (std::size_t i = 0; i < sc.p.count; ++i)
+    for (int a = 0; a < 3; ++a) {
+      sum3[a] += sc.p.mass[i] * a3[3 * i + a];
+      scale3 += std::abs(sc.p.mass[i] * a3[3 * i + a]);
+    }
+  for (std::size_t s = 0; s < sc.sr.size(); ++s)
+    for (int a = 0; a < 3; ++a) sum3[a] += full.sphere_forces()[3 * s + a];
+  CHECK(std::max({std::abs(sum3[0]), std::abs(sum3[1]), std::abs(sum3[2])}) < 1e-14 * scale3,
+        "relaxed drag with other forces: momentum not conserved");
 }
 
 int main() {
