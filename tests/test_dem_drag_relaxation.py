@@ -156,6 +156,35 @@ def test_relaxed_drag_keeps_the_slip_of_a_pushed_sphere(tmp_path):
     assert np.all(history[[49, 99]] > 1.3 * slips["plain"]), (history[[49, 99]], slips["plain"])
 
 
+def test_momentum_is_exact_with_liquid_sub_steps(tmp_path):
+    # A DEM step of 1 ms against the liquid's stable step of ~0.27 ms: the liquid takes 4 sub-steps and is
+    # kicked with the coupling force F_k at the end of each (half kicks at both ends of every sub-step). The
+    # DEM gets the mean of F_1..F_n, so over a DEM step the liquid loses dt mean(F) + tau/2 (F_0 - F_n) and
+    # the sphere gains dt mean(F): the sum liquid + M v + dt mean(F) - tau/2 F_n is invariant, to
+    # round-off. (Handing the DEM only the last sub-step's force, as before, breaks it by 1e-4 kg m/s in the
+    # first step here, 1 % of the scale below and 10x the sphere's own momentum.)
+    liq = liquid(tmp_path, solver="explicit")
+    dt = 1e-3
+    x, v = np.array([0.05, 0.05, 0.05]), np.array([0.01, 0.0, 0.0])
+    m = 1000.0 * 4 / 3 * math.pi * R ** 3  # neutrally dense: K dt / M ~ 0.1
+    f = liq.start(sphere(x, v))[0]
+    mask = np.asarray(liq.sim.kind) == 0
+    totals, subs = [], []
+    for _ in range(12):
+        v = v + f / m * dt
+        x = x + v * dt
+        f = liq.step(sphere(x, v), dt)[0]
+        last = np.asarray(liq.coupling.sphere_forces)[0]
+        tau = dt / liq.n_sub
+        p_liquid = (np.asarray(liq.sim.mass)[mask, None] * np.asarray(liq.sim.velocity)[mask]).sum(axis=0)
+        totals.append(p_liquid + m * v + dt * f - 0.5 * tau * last)
+        subs.append(liq.n_sub)
+    assert min(subs) >= 3, subs
+    totals = np.array(totals)
+    scale = 1.0 * 0.01 + m * 0.01  # the liquid's 1 kg and the sphere at the start speed
+    assert np.abs(totals - totals[0]).max() < 1e-14 * scale, totals - totals[0]
+
+
 def test_first_forces_include_the_drag_with_the_implicit_solver_too(tmp_path):
     # Before any step the implicit solver has not run, so the drag's reaction is booked at the current
     # velocities: the first forces a DEM gets are the explicit evaluation's, to round-off. (Without that
