@@ -53,6 +53,9 @@ void bind_coupling(py::module_& m) {
   m.def("relaxation_factor", &relaxation_factor, py::arg("x"),
         "(1 - exp(-x)) / x: the factor on a sphere's drag coefficient that makes an explicit DEM step of "
         "x = K dt / M the exact exponential relaxation");
+  m.def("sphere_drag_coefficient", &sphere_drag_coefficient, py::arg("liquid_density"), py::arg("nu"),
+        py::arg("radius"), py::arg("phi"), py::arg("viscous_multiplier"), py::arg("kozeny_carman_multiplier"),
+        "K = 6 pi rho nu R (1 - Phi) F_hat(Phi) [kg/s] of the default drag law");
   py::enum_<DragLaw>(m, "DragLaw", "liquid-sphere drag law of the coupling")
       .value("kozeny_carman", DragLaw::kozeny_carman)
       .value("paper", DragLaw::paper);
@@ -144,6 +147,10 @@ void bind_coupling(py::module_& m) {
                              "drag coefficient K of each sphere [kg/s], (n,) copy: its drag is K (u - U) in a "
                              "uniform liquid, relaxation factor included; an explicit DEM step dt is stable "
                              "for K dt / m_sphere < 2 (always, with the factor)")
+      .def_property_readonly("sphere_solid_fraction",
+                             [](const SphDemCoupling& c) { return copy_rows(c.sphere_solid_fraction(), 1); },
+                             "Phi_s of each sphere: eq 20's Phi of its liquid neighbours, kernel-weighted (default "
+                             "drag law; 0 with the paper's), (n,) copy")
       .def_property_readonly("sphere_relaxation",
                              [](const SphDemCoupling& c) { return copy_rows(c.sphere_relaxation(), 1); },
                              "relaxation factor (1 - exp(-x))/x of each sphere's drag, x = K dt / M (1 without "

@@ -494,9 +494,10 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     p_over_rho2[s] = ps / (rhos * rhos);
   }
 
-  // Liquid side, in three passes: (1) every pair's pressure acceleration and drag rate gamma [1/s]; (2) per
-  // sphere, K = sum m_i gamma and its relaxation factor; (3) the drag with the factored rates. Each pair's
-  // force on the sphere is minus m_i times its contribution to a_i, summed per sphere at the end.
+  // Liquid side, in four passes: (0) per sphere, the default law's drag coefficient from the solid
+  // fraction around it; (1) every pair's pressure acceleration and drag rate gamma [1/s]; (2) per sphere,
+  // K = sum m_i gamma and its relaxation factor; (3) the drag with the factored rates. Each pair's force
+  // on the sphere is minus m_i times its contribution to a_i, summed per sphere at the end.
   const std::size_t nt = touched_.size(), np = pair_sphere_.size();
   pair_force_.resize(3 * np);
   pair_gamma_.assign(np, 0.0);
@@ -505,14 +506,33 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   const double C = params_.darcy_constant, ckc = params_.kozeny_carman_multiplier;
   const bool paper_law = params_.drag_law == DragLaw::paper;
   const double* x = p.position.data();
+  // (0) Default law: Phi_s is the mean of eq 20's Phi_i over the sphere's liquid neighbours, weighted by
+  // their share of its kernel, (m_i / rho_i) W_is; the sphere's drag coefficient K_s (darcy.hpp) is shared
+  // among them by the same weights, normalised by their sum S_s, so that sum_i m_i gamma_is = K_s exactly.
+  sphere_phi_.assign(ns, 0.0);
+  std::vector<double> share_norm(ns, 0.0);  // K_s / S_s [kg/s]
+  if (!paper_law) {
+#pragma omp parallel for schedule(static) if (np > 4096)
+    for (std::size_t s = 0; s < ns; ++s) {
+      double S = 0.0, SP = 0.0;
+      for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+        const std::int64_t k = sphere_pair_[q];
+        const std::size_t i = pair_liquid_[k];
+        const double w = p.mass[i] / p.density[i] * pair_w_[k];
+        S += w;
+        SP += w * phi_[i];
+      }
+      if (!(S > 0.0)) continue;
+      sphere_phi_[s] = SP / S;
+      share_norm[s] = sphere_drag_coefficient(params_.liquid_rest_density, nu, radius_[s], sphere_phi_[s], kv, ckc) / S;
+    }
+  }
 #pragma omp parallel for schedule(static) if (nt > 512)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
     const double rho_i = p.density[i], mi = p.mass[i];
     const double pi_over_rho2 = p.pressure[i] / (rho_i * rho_i);
     const double phi = phi_[i];
-    // Default law: F_hat depends on Phi_i alone, the same for all pairs of i.
-    const double f_hat = paper_law ? 0.0 : drag_correction(phi, kv, ckc);
     const double* xi = x + 3 * i;
     double sum_a[3] = {0, 0, 0};
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
@@ -528,7 +548,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       pair_gamma_[k] = paper_law ? -kv * darcy_lambda(phi, C, radius_[s]) * ms *
                                        laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]),
                                                                 1.0 / (r2 + eta2))
-                                 : pair_drag_rate(ms * pair_w_[k] / rho_i, nu, radius_[s], f_hat);
+                                 : share_norm[s] * pair_w_[k] / rho_i;  // K_s (m_i W_is / rho_i) / (S_s m_i)
       double* fk = &pair_force_[3 * k];
       for (int a = 0; a < 3; ++a) {
         const double ak = cp * d[a];

@@ -92,7 +92,7 @@ static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int
 // Straight from the paper (eqs 6, 7, 15, 18-20) with the brief's P_s / rho_s rules, or with the default
 // drag law written out from its definition (darcy.hpp), no grid, no cache.
 struct Reference {
-  std::vector<double> density, phi, acc, force, ps, rhos;
+  std::vector<double> density, phi, acc, force, ps, rhos, K, S;
   double beta_max = 0.0;
 };
 
@@ -151,6 +151,27 @@ static Reference reference(const Scene& sc) {
       r.rhos[s] = eos.density(r.ps[s]);
     }
   }
+  // Default law: per sphere, Phi_s = sum w Phi_i / sum w with w = (m_i / rho_i) W_is, and
+  // K_s = 6 pi rho nu R (1 - Phi_s) F_hat(Phi_s), written out.
+  r.K.assign(ns, 0.0);
+  r.S.assign(ns, 0.0);
+  for (std::size_t s = 0; s < ns; ++s) {
+    double S = 0, SP = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!p.is_fluid(i)) continue;
+      double d[3];
+      const double q = sep(i, s, d);
+      if (q >= two_h) continue;
+      const double w = p.mass[i] / r.density[i] * kern.value(q);
+      S += w;
+      SP += w * r.phi[i];
+    }
+    if (S <= 0) continue;
+    const double P = std::min(SP / S, 1.0 - 1e-6), Q = 1 - P;
+    const double f_hat = cp.viscous_multiplier * Q * Q * (1 + 1.5 * std::sqrt(P)) + cp.kozeny_carman_multiplier * 10 * P / (Q * Q);
+    r.K[s] = 6 * M_PI * cp.liquid_rest_density * cp.kinematic_viscosity * sc.sr[s] * Q * f_hat;
+    r.S[s] = S;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     if (!p.is_fluid(i)) continue;
     double beta = 0;
@@ -168,12 +189,7 @@ static Reference reference(const Scene& sc) {
       const double h2 = cp.smoothing_length * cp.smoothing_length;
       double cv = cp.viscous_multiplier * lambda * 4 * ms * cp.kinematic_viscosity * xdotgrad /
                   ((rho_i + r.rhos[s]) * (q * q + 0.01 * h2));
-      if (cp.drag_law == DragLaw::kozeny_carman) {
-        const double P = std::min(r.phi[i], 1.0 - 1e-6), Q = 1 - P;
-        const double f_hat = cp.viscous_multiplier * Q * Q * (1 + 1.5 * std::sqrt(P)) +
-                             cp.kozeny_carman_multiplier * 10 * P / (Q * Q);
-        cv = -(ms * kern.value(q) / rho_i) * 4.5 * cp.kinematic_viscosity * f_hat / (sc.sr[s] * sc.sr[s]);
-      }
+      if (cp.drag_law == DragLaw::kozeny_carman) cv = -r.K[s] * kern.value(q) / (rho_i * r.S[s]);
       beta += std::abs(cv);
       for (int a = 0; a < 3; ++a) {
         const double ai = -ms * (p.pressure[i] / (rho_i * rho_i) + r.ps[s] / (r.rhos[s] * r.rhos[s])) * gradW[a] +
@@ -455,8 +471,9 @@ static void drag_law_hand_values() {
   CHECK(close(relaxation_factor(1.0), 1.0 - std::exp(-1.0), 1e-15), "phi(1) = %.17g", relaxation_factor(1.0));
   CHECK(close(relaxation_factor(1e-8), 1.0 - 0.5e-8, 1e-15), "phi(1e-8) = %.17g", relaxation_factor(1e-8));
   CHECK(close(relaxation_factor(1000.0), 1e-3, 1e-15), "phi(1000) = %.17g", relaxation_factor(1000.0));
-  // Along a bed of equal spheres the pairs of one liquid particle share beta = 4.5 nu Phi F_hat / R^2.
-  CHECK(close(pair_drag_rate(0.5, 2.0, 0.1, 3.0), 0.5 * 4.5 * 2.0 * 3.0 / 0.01, 1e-15), "pair rate");
+  // K = 6 pi rho nu R (1 - Phi) F_hat: Stokes' 6 pi mu R at Phi = 0 with k_visc = 1.
+  CHECK(close(sphere_drag_coefficient(1000.0, 2.0, 0.1, 0.0, 1.0, 1.0), 6 * M_PI * 1000.0 * 2.0 * 0.1, 1e-15), "K(0)");
+  CHECK(close(sphere_drag_coefficient(1000.0, 2.0, 0.1, 0.5, 0.0, 1.0), 6 * M_PI * 200.0 * 0.5 * 20.0, 1e-15), "K(0.5)");
 }
 
 // With the DEM masses and step, each sphere's pair rates carry phi(K dt / M): the forces are the reference's

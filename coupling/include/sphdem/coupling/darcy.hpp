@@ -28,26 +28,28 @@ inline double darcy_lambda(double phi, double darcy_constant, double radius) {
   return 1.0 + darcy_constant * p * p / (q * q * q * radius * radius);
 }
 
-// The default drag law ("kozeny_carman"), per sphere: F = 6 pi mu R (1 - Phi)(u - U) F_hat(Phi), with
-//   F_hat(Phi) = k_visc (1 - Phi)^2 (1 + 1.5 sqrt(Phi)) + c_KC 10 Phi / (1 - Phi)^2.
-// The second term is Kozeny-Carman exactly: a bed of spheres with this drag and no other has the
+// The default drag law ("kozeny_carman"), per sphere: F = K (u - U) with the drag coefficient [kg/s]
+//   K = 6 pi rho_l nu R (1 - Phi) F_hat(Phi),
+//   F_hat(Phi) = k_visc (1 - Phi)^2 (1 + 1.5 sqrt(Phi)) + c_KC 10 Phi / (1 - Phi)^2,
+// u the liquid's interstitial velocity around the sphere, so that (1 - Phi)(u - U) is the superficial
+// slip. The second term is Kozeny-Carman exactly: a bed of spheres with this drag and no other has the
 // permeability k = d^2 (1 - Phi)^3 / (180 Phi^2) = R^2 (1 - Phi)^3 / (45 Phi^2) when c_KC = 1. The first is
 // the isolated sphere's Stokes drag (F_hat -> k_visc at Phi -> 0), fading with (1 - Phi)^2 as in the
 // Stokes-flow fits of van der Hoef, Beetstra & Kuipers (2005), so that it adds <= 10 % to KC for
-// Phi >= 0.35. Written per liquid particle (liquid volume fraction 1 - Phi, interstitial velocity u), the
-// drag rate of liquid particle i is beta_i = 4.5 nu Phi_i F_hat(Phi_i) / R^2: the pairs share it with
-// weights m_s W_is / rho_i, whose sum is Phi_i (eq 20), so no second factor of Phi enters and nothing
-// depends on h. Phi is clamped to [0, max_solid_fraction].
+// Phi >= 0.35. Written per liquid particle of a uniform bed (liquid fraction 1 - Phi), the drag rate is
+// beta = 4.5 nu Phi F_hat / R^2; h appears nowhere. Phi is clamped to [0, max_solid_fraction].
 inline double drag_correction(double phi, double viscous_multiplier, double kozeny_carman_multiplier) {
   const double p = std::min(std::max(phi, 0.0), max_solid_fraction);
   const double q = 1.0 - p;
   return viscous_multiplier * q * q * (1.0 + 1.5 * std::sqrt(p)) + kozeny_carman_multiplier * 10.0 * p / (q * q);
 }
 
-// The drag rate [1/s] of one liquid-sphere pair under the default law: (m_s W_is / rho_i) 4.5 nu F_hat / R^2.
-// m_s W_is / rho_i is the pair's share of Phi_i (eq 20); nu [m^2/s], R [m].
-inline double pair_drag_rate(double phi_share, double nu, double radius, double f_hat) {
-  return phi_share * 4.5 * nu * f_hat / (radius * radius);
+// K [kg/s] of the default law for a sphere of radius R [m] at solid fraction Phi, liquid rho_l [kg/m^3] and
+// nu [m^2/s].
+inline double sphere_drag_coefficient(double rho_l, double nu, double radius, double phi, double viscous_multiplier,
+                                      double kozeny_carman_multiplier) {
+  const double p = std::min(std::max(phi, 0.0), max_solid_fraction);
+  return 6.0 * M_PI * rho_l * nu * radius * (1.0 - p) * drag_correction(p, viscous_multiplier, kozeny_carman_multiplier);
 }
 
 // The DEM integrates a sphere's drag K (u - U) over its step dt explicitly: U' - u = (U - u)(1 - x),

@@ -13,9 +13,11 @@
 //                   has P_s = 0, rho_s = rho_l0 and feels no force. For each liquid-sphere pair within 2h:
 //                     pressure, eq 6:  a_i += -m_s (P_i/rho_i^2 + P_s/rho_s^2) grad_i W_is
 //                     drag:            a_i += -gamma_is (u_i - U_s), gamma_is >= 0 [1/s], by the drag law:
-//                       "kozeny_carman" (default, darcy.hpp): gamma_is = (m_s W_is / rho_i) 4.5 nu F_hat(Phi_i)
-//                         / R_s^2, so that liquid particle i feels beta_i = 4.5 nu Phi_i F_hat / R^2: Stokes
-//                         drag for a lone sphere, Kozeny-Carman's permeability in a bed, independent of h;
+//                       "kozeny_carman" (default, darcy.hpp): each sphere has the drag coefficient
+//                         K_s = 6 pi rho_l nu R (1 - Phi_s) F_hat(Phi_s): Stokes for a lone sphere,
+//                         Kozeny-Carman's permeability in a bed, independent of h. Phi_s is the mean of
+//                         eq 20's Phi_i over its liquid neighbours weighted by w_is = (m_i / rho_i) W_is, and
+//                         K_s is shared among them by the same weights: gamma_is = K_s w_is / (m_i sum_j w_js);
 //                       "paper": eq 7 in the Lo & Shao form the paper cites (eq 7 as printed omits u_is),
 //                         times lambda(Phi_i) of eqs 18-19 and k_visc:
 //                         gamma_is = -k_visc lambda 4 m_s nu (x_is . grad_i W_is) / ((rho_i + rho_s)(r^2 + 0.01 h^2))
@@ -130,6 +132,8 @@ class SphDemCoupling : public ExternalTerm {
   // when set, is included. A DEM that integrates K explicitly over dt is stable only for K dt / M < 2;
   // with the factor, K dt / M = 1 - exp(-x) < 1 always.
   const std::vector<double>& sphere_drag_coefficients() const { return sphere_drag_; }
+  // Phi_s of each sphere (default drag law; 0 for the paper law) from the last add_acceleration() [-].
+  const std::vector<double>& sphere_solid_fraction() const { return sphere_phi_; }
   // The relaxation factor phi(x) of each sphere from the last add_acceleration() (1 without masses/dt).
   const std::vector<double>& sphere_relaxation() const { return sphere_relaxation_; }
   // Liquid-sphere pairs within 2h found at the last add_density() (or add_acceleration() rebuild).
@@ -159,6 +163,7 @@ class SphDemCoupling : public ExternalTerm {
   std::vector<double> position_, velocity_, radius_, mass_, dem_mass_;
   std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_, sphere_relaxation_;
   std::vector<double> other_force_;   // F_other, 3 per sphere (empty: zero)
+  std::vector<double> sphere_phi_;    // Phi_s of the default drag law
   std::vector<double> transfer_;      // (1 - phi) F_other / K [m/s^2 per 1/s], 3 per sphere
   double dem_dt_ = 0.0;
 
