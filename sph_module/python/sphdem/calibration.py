@@ -1,20 +1,23 @@
-"""Calibration of the coupling constants from the paper's two benchmarks, written where scenes pick
-them up (studies/calibration/coupling.json, read for every `"calibrated"` coupling value).
+"""Calibration of the coupling constants, written where scenes pick them up (studies/calibration/coupling.json,
+one section per drag law, read for every `"calibrated"` coupling value).
 
-- viscous_multiplier (k_visc): the settling sphere of section 3.1 must reach the Stokes velocity
-  (eq 26). The settling speed is close to inversely proportional to k_visc, so a secant-like update
-  k <- k V / V_target converges in two or three runs.
-- darcy_constant (C of eq 19, m^2): the U-tube of section 3.2 must show the permeability of a target
-  eq-29 constant. The paper's own C = 8.07e-7 cannot be a target: read in eq 29 it gives a decay
-  time of ~64,000 s for this tube, and read in eq 19 (m^2) lambda - 1 ~ 3e-5, i.e. no effect. The
-  default target is Kozeny-Carman, k = r^2 (1 - phi)^3 / (45 phi^2), i.e. C = 1/45, the measured
-  permeability of random sphere packings. The fitted eq-29 C falls roughly as C_19^-1.3, so a
-  log-secant on C_19 converges in three or four U-tube runs. C_19 depends on the liquid resolution
-  (the drag scales about as nu/h^2): calibrate at the spacing the production scenes use.
+Default drag law ("kozeny_carman", docs/coupling.md): one joint fit of its two dimensionless constants.
+- k_visc, the lone sphere's Stokes term: a sphere settling through a periodic box of liquid
+  (sphdem/analysis/periodic_settling.py: the paper's Table 1 sphere, no walls, so the liquid is at rest)
+  must settle at Stokes' velocity with Hasimoto's periodic-array correction, within 1 %.
+- c_KC, the Kozeny-Carman term: a fixed body-centred cubic bed at Phi = 0.5, dx = 1.5 R
+  (sphdem/analysis/permeability.py) must have Kozeny-Carman's permeability, within 3 %.
+Each constant mostly sets its own target (the settling sphere's Phi_s is ~0.1, where F_hat is half each
+term; the bed's is 0.5, where the Stokes term is 5 % of F_hat), so alternating secant updates converge
+in two or three rounds of one settling run (~4 s) and one bed (~4 s).
 
-  /usr/bin/python3 -m sphdem calibrate                      # both, reduced cases (a few minutes)
-  /usr/bin/python3 -m sphdem calibrate --only viscous       # settling sphere only
-  /usr/bin/python3 -m sphdem calibrate --full               # paper-size settling box (long)
+Paper law ("paper", `--law paper`): the paper's sequential procedure, k_visc on the settling sphere in
+its cylinder through YADE (eq 26 with the Haberman-Sayre wall factor), then C of eq 19 (m^2) on the
+U-tube (eq 27-29) against Kozeny-Carman's eq-29 C = 1/45. C_19 depends on the liquid resolution there
+(the drag scales about as nu / h^2): it is only valid at the spacing it was fitted at.
+
+  /usr/bin/python3 -m sphdem calibrate                      # the default law, jointly (~30 s)
+  /usr/bin/python3 -m sphdem calibrate --law paper          # the paper's law, through YADE (minutes)
 """
 from __future__ import annotations
 
@@ -28,7 +31,9 @@ from sphdem import scene as scene_mod
 from sphdem.analysis import settling
 from sphdem.cli import overrides_from
 from sphdem.coupled_run import run_coupled_scene
-from sphdem.solids import CALIBRATION_FILE, PAPER_VALUES
+from sphdem.solids import CALIBRATION_FILE, UNCALIBRATED
+
+PAPER_VALUES = UNCALIBRATED["paper"]
 
 STUDIES = Path(__file__).resolve().parents[3] / "studies"
 
@@ -44,13 +49,13 @@ def settling_speed(scene_file: Path, k_visc: float, workdir: Path, sets: list[st
 
 
 def calibrate_viscous_multiplier(full: bool = False, tolerance: float = 0.01, max_runs: int = 5,
-                                 start: float = PAPER_VALUES["viscous_multiplier"]) -> dict:
+                                 start: float = PAPER_VALUES["viscous_multiplier"], sets: list[str] = ()) -> dict:
     scene_file = STUDIES / "settling_sphere" / ("scene_full.json" if full else "scene.json")
     history, curves = [], {}
     k = start
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(max_runs):
-            r = settling_speed(scene_file, k, Path(tmp))
+            r = settling_speed(scene_file, k, Path(tmp), list(sets))
             curves[f"k_visc = {k:.3f}: V = {r['terminal_velocity']:.4f} m/s"] = r
             history.append({"viscous_multiplier": k, "terminal_velocity": r["terminal_velocity"],
                             "relative_error": r["relative_error"], "spread": r["spread"]})
@@ -77,7 +82,7 @@ KOZENY_CARMAN_C = 1.0 / 45.0
 
 
 def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: float = 0.1, max_runs: int = 5,
-                             start: float = 150.0, viscous_multiplier: float | None = None) -> dict:
+                             start: float = 150.0, viscous_multiplier: float | None = None, sets: list[str] = ()) -> dict:
     import math
 
     from sphdem import verification
@@ -86,10 +91,10 @@ def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: flo
     c19 = start
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(max_runs):
-            sets = [f"coupling.darcy_constant={c19}"]
+            run_sets = [*sets, f"coupling.darcy_constant={c19}"]
             if viscous_multiplier is not None:
-                sets.append(f"coupling.viscous_multiplier={viscous_multiplier}")
-            r = verification.u_tube(Path(tmp), "scene_short.json", sets, plot=False, timeout_s=1800)
+                run_sets.append(f"coupling.viscous_multiplier={viscous_multiplier}")
+            r = verification.u_tube(Path(tmp), "scene_short.json", run_sets, plot=False, timeout_s=1800)
             c29 = r.get("C_eq29")
             history.append({"darcy_constant": c19, "C_eq29": c29, "regime": r.get("regime"), "r2": r.get("r2")})
             print(f"[calibrate] C_19 = {c19:.4g} m^2: {r.get('regime')}, fitted eq-29 C = {c29} (target {target_c29:.4g}), "
@@ -113,31 +118,96 @@ def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: flo
             "target_C_eq29": target_c29, "runs": history}
 
 
-def write(values: dict, path: Path = CALIBRATION_FILE) -> Path:
+# Targets of the joint fit and the bed it is fitted on.
+SETTLING_TOLERANCE = 0.01
+BED_TOLERANCE = 0.03
+BED = {"phi": 0.5, "radius": 0.5, "spacing_over_radius": 1.5, "lattice": "bcc"}
+
+
+def settling_error(k_visc: float, c_kc: float) -> dict:
+    from sphdem.analysis import periodic_settling
+    r = periodic_settling.measure(coupling={"viscous_multiplier": k_visc, "kozeny_carman_multiplier": c_kc})
+    return {key: r[key] for key in ("terminal_velocity", "reference_velocity", "relative_error", "spread", "wall_s")}
+
+
+def bed_ratio(k_visc: float, c_kc: float) -> dict:
+    from sphdem.analysis import permeability
+    r = permeability.measure(BED["phi"], BED["radius"], BED["spacing_over_radius"], BED["lattice"],
+                             viscous_multiplier=k_visc, overrides={"coupling.kozeny_carman_multiplier": c_kc,
+                                                                   "coupling.drag_law": "kozeny_carman"})
+    return {key: r[key] for key in ("k_over_kc", "phi_i_mean", "steady", "dx_over_r", "wall_s")}
+
+
+def calibrate_joint(max_rounds: int = 6, k_visc: float = 1.0, c_kc: float = 1.0) -> dict:
+    """Alternating updates: the settling speed goes as 1 / (drag), so k_visc <- k_visc (1 + e) with e the
+    relative speed error, the KC term's part of the lone sphere's drag held; the bed's permeability goes as
+    1 / (c_KC x KC share + Stokes share), so c_KC <- c_KC (k / k_KC). Both secant-corrected from the second
+    round on."""
+    history = []
+    for _ in range(max_rounds):
+        settle = settling_error(k_visc, c_kc)
+        bed = bed_ratio(k_visc, c_kc)
+        history.append({"viscous_multiplier": k_visc, "kozeny_carman_multiplier": c_kc, "settling": settle, "bed": bed})
+        print(f"[calibrate] k_visc = {k_visc:.4f}, c_KC = {c_kc:.4f}: settling {100 * settle['relative_error']:+.2f} %, "
+              f"bed k/k_KC = {bed['k_over_kc']:.4f}", flush=True)
+        if abs(settle["relative_error"]) <= SETTLING_TOLERANCE and abs(bed["k_over_kc"] - 1) <= BED_TOLERANCE:
+            break
+        if len(history) >= 2:
+            a, b = history[-2], history[-1]
+            dk = b["viscous_multiplier"] - a["viscous_multiplier"]
+            de = b["settling"]["relative_error"] - a["settling"]["relative_error"]
+            k_visc = k_visc - settle["relative_error"] * dk / de if dk and de else k_visc * (1 + settle["relative_error"])
+        else:
+            # V ~ 1 / drag and about 1/2 of the lone sphere's drag is the Stokes term (measured: k_visc 1 -> 1.15
+            # moves V by -6 %): a relative change e of V needs 2 e of k_visc.
+            k_visc = k_visc * (1 + 2 * settle["relative_error"])
+        c_kc = c_kc * bed["k_over_kc"]
+    best = history[-1]
+    return {"viscous_multiplier": best["viscous_multiplier"], "kozeny_carman_multiplier": best["kozeny_carman_multiplier"],
+            "settling_case": "sphdem/analysis/periodic_settling.py (Table 1 sphere, periodic box, Hasimoto)",
+            "settling_target": f"Stokes x Hasimoto within {SETTLING_TOLERANCE:.0%}",
+            "bed_case": f"sphdem/analysis/permeability.py {BED}", "bed_target": f"Kozeny-Carman within {BED_TOLERANCE:.0%}",
+            "runs": history}
+
+
+def write(values: dict, law: str = "kozeny_carman", path: Path = CALIBRATION_FILE) -> Path:
+    """Updates the drag law's section of the calibration file."""
     current = json.loads(path.read_text()) if path.exists() else {}
-    current.update(values)
-    current["written"] = time.strftime("%Y-%m-%d %H:%M")
+    section = current.get(law, {})
+    section.update(values)
+    section["written"] = time.strftime("%Y-%m-%d %H:%M")
+    current[law] = section
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(current, indent=1))
     return path
 
 
-def main(full: bool = False, only: str | None = None, darcy_target: float = KOZENY_CARMAN_C) -> int:
-    """The paper's order: the settling sphere fixes k_visc with lambda ~ 1 (its scene keeps the paper's
-    negligible C), then the U-tube fixes C with that k_visc. The constants do interact - with the
-    calibrated C, lambda(Phi ~ 0.1) next to a lone sphere is several times 1 and slows it (measured:
-    -24 %) - and a joint fit did not converge (the settling speed then hardly depends on k_visc), so
-    the sequential fit is kept and the interaction reported."""
+def main(full: bool = False, only: str | None = None, darcy_target: float = KOZENY_CARMAN_C,
+         law: str = "kozeny_carman") -> int:
+    """The default law: the joint fit. The paper's law, in the paper's order: the settling sphere fixes k_visc
+    with lambda ~ 1 (its scene keeps the paper's negligible C), then the U-tube fixes C with that k_visc.
+    The constants do interact - with the calibrated C, lambda(Phi ~ 0.1) next to a lone sphere is several
+    times 1 and slows it (measured: -24 %) - and a joint fit did not converge (the settling speed then
+    hardly depends on k_visc), so the sequential fit is kept and the interaction reported."""
+    if law == "kozeny_carman":
+        joint = calibrate_joint()
+        path = write({"viscous_multiplier": joint["viscous_multiplier"],
+                      "kozeny_carman_multiplier": joint["kozeny_carman_multiplier"], "calibration": joint})
+        print(f"[calibrate] k_visc = {joint['viscous_multiplier']:.4f}, c_KC = {joint['kozeny_carman_multiplier']:.4f} "
+              f"written to {path}", flush=True)
+        return 0
+    sets = ["coupling.drag_law=paper"]
     if only in (None, "viscous"):
-        previous = json.loads(CALIBRATION_FILE.read_text()) if CALIBRATION_FILE.exists() else {}
+        previous = json.loads(CALIBRATION_FILE.read_text()).get("paper", {}) if CALIBRATION_FILE.exists() else {}
         visc = calibrate_viscous_multiplier(full, start=previous.get("viscous_multiplier")
-                                            or PAPER_VALUES["viscous_multiplier"])
-        path = write({"viscous_multiplier": visc["viscous_multiplier"], "viscous_multiplier_calibration": visc})
+                                            or PAPER_VALUES["viscous_multiplier"], sets=sets)
+        path = write({"viscous_multiplier": visc["viscous_multiplier"], "viscous_multiplier_calibration": visc}, "paper")
         print(f"[calibrate] viscous_multiplier = {visc['viscous_multiplier']:.4f} written to {path}", flush=True)
     if only in (None, "darcy"):
-        current = json.loads(CALIBRATION_FILE.read_text()) if CALIBRATION_FILE.exists() else {}
+        current = json.loads(CALIBRATION_FILE.read_text()).get("paper", {}) if CALIBRATION_FILE.exists() else {}
         start = current.get("darcy_constant") if current.get("darcy_constant", 0) > 1 else 150.0
-        darcy = calibrate_darcy_constant(darcy_target, start=start, viscous_multiplier=current.get("viscous_multiplier"))
-        path = write({"darcy_constant": darcy["darcy_constant"], "darcy_constant_calibration": darcy})
+        darcy = calibrate_darcy_constant(darcy_target, start=start, viscous_multiplier=current.get("viscous_multiplier"),
+                                         sets=sets)
+        path = write({"darcy_constant": darcy["darcy_constant"], "darcy_constant_calibration": darcy}, "paper")
         print(f"[calibrate] darcy_constant = {darcy['darcy_constant']:.4g} m^2 written to {path}", flush=True)
     return 0

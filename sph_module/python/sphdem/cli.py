@@ -94,9 +94,11 @@ def main(argv=None) -> int:
     st.add_argument("--jobs", type=int, default=None, help="cases at a time (default: cores / 2)")
     st.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override for every case")
     st.add_argument("--timeout", type=float, default=None, help="wall-clock limit per case [s]")
-    cal = sub.add_parser("calibrate", help="fit the coupling constants from the paper's benchmarks")
-    cal.add_argument("--full", action="store_true", help="paper-size settling box (long)")
-    cal.add_argument("--only", choices=("viscous", "darcy"), help="calibrate one constant only")
+    cal = sub.add_parser("calibrate", help="fit the coupling constants (docs/coupling.md)")
+    cal.add_argument("--law", choices=("kozeny_carman", "paper"), default="kozeny_carman",
+                     help="drag law whose constants to fit (default: the default law, jointly)")
+    cal.add_argument("--full", action="store_true", help="paper law: paper-size settling box (long)")
+    cal.add_argument("--only", choices=("viscous", "darcy"), help="paper law: calibrate one constant only")
     cal.add_argument("--darcy-target", type=float, default=1 / 45,
                      help="eq-29 C the U-tube must show (default 1/45, Kozeny-Carman)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
@@ -120,7 +122,7 @@ def main(argv=None) -> int:
             return 0
         if args.command == "calibrate":
             from sphdem.calibration import main as calibrate
-            return calibrate(args.full, args.only, args.darcy_target)
+            return calibrate(args.full, args.only, args.darcy_target, args.law)
         if args.command == "coupled":
             if args.dem == "liggghts":
                 from sphdem.liggghts.run import run_coupled
