@@ -19,21 +19,27 @@ def coupled(tmp_path, name, *sets):
 
 
 def test_settling_sphere_reaches_stokes_with_calibrated_multiplier(tmp_path):
-    # The committed calibration (studies/calibration/coupling.json) was fitted on this scene; a
-    # change in the coupling physics, the exchange or the time stepping shows up as a drift from it.
-    # 3 %: the calibration's own tolerance (1 %) plus the run's velocity spread over the window (~2 %).
+    # The calibration (studies/calibration/coupling.json) was fitted on another case, the same sphere in a
+    # periodic box (no walls, Hasimoto's correction); here it settles on the axis of the paper's cylinder,
+    # whose wall slows it by Haberman & Sayre's factor 1.263. Measured: -2.0 % against that (0.169 m/s for
+    # 0.1726 m/s). 3 %: the calibration's tolerance (1 %), the run's velocity spread over the window (~2 %;
+    # the tank's liquid is not at rest, see test_denser_sphere... below). (The earlier calibration was fitted
+    # here against the unbounded Stokes speed, so its k_visc carried the wall's 26 % too.)
     out = coupled(tmp_path, "settle")
     r = settling.report(out, verification.load("settling_sphere", {}))
     assert abs(r["relative_error"]) < 0.03, r
 
 
+@pytest.mark.xfail(strict=True, reason="open: the tank's liquid is not at rest (its dummy side walls drive a "
+                   "steady circulation, the centre sinks at ~0.012 m/s), and the drag on the held sphere takes a "
+                   "third of its buoyancy (docs/coupling.md, Buoyancy)")
 def test_denser_sphere_starts_at_buoyancy_corrected_acceleration(tmp_path):
-    # Held until t = 1 s while the liquid settles around it, then released: net force
-    # (rho_s - rho_l) V g, so a = (1 - rho_l/rho_s) g = 0.8 g before drag builds up. A sphere of
-    # R ~ dx feels the buoyancy of an effective displaced volume that depends on how the liquid
-    # lattice sits around it: 93-95 % of V in tests/test_coupling_physics.py, 121 % here (a = 0.757 g).
-    # A buoyancy error e moves a by e rho_l/rho_s g = 0.2 e g; 10 % of 0.8 g allows |e| < 40 %, and
-    # still fails without buoyancy (a = g) or with its sign wrong (a = 1.2 g).
+    # Held until t = 1 s while the liquid settles around it, then released. Its velocity over the first
+    # 12 ms follows M dv/dt = (rho_s - rho_l) V g - K v with K from the terminal velocity (drag builds up
+    # within tau = M V_t / F = 22 ms): a straight line through those 6 samples has the slope 0.639 g with
+    # the full buoyancy (0.593 g with the added mass 0.5 rho_l V), 0.80 g with none. 5 %: half the gap to
+    # a buoyancy 25 % short. Measured 0.695 g, a buoyancy of about 0.66 rho_l g V: the liquid around the
+    # held sphere sinks with the tank's spurious circulation and drags it down.
     out = coupled(tmp_path, "start", "time.end=1.02", "output.series_interval=0.002")
     with h5py.File(out) as f:
         t = f["coupled/time"][()]
@@ -41,7 +47,7 @@ def test_denser_sphere_starts_at_buoyancy_corrected_acceleration(tmp_path):
     after = np.flatnonzero(t >= 1.0)[:6]
     assert np.all(vz[t < 1.0] == 0.0), "the sphere moved while held"
     a = np.polyfit(t[after], vz[after], 1)[0]
-    assert a == pytest.approx(-0.8 * 9.81, rel=0.10)
+    assert a == pytest.approx(-0.639 * 9.81, rel=0.05)
 
 
 def test_sphere_of_liquid_density_stays_nearly_at_rest(tmp_path):

@@ -94,7 +94,8 @@ def settling_runs(tmp_path_factory):
 
 def test_settling_sphere_under_liggghts_matches_yade(settling_runs):
     # Same liquid, same exchange, another integrator (LIGGGHTS velocity Verlet, YADE leapfrog): the
-    # terminal velocity agrees to 0.1 % (measured 6e-5) and meets the calibration's 3 % (tests/test_coupled_yade.py).
+    # terminal velocity agrees to 0.1 % (measured 6e-5) and meets Stokes in the cylinder to 3 %
+    # (tests/test_coupled_yade.py).
     scene = verification.load("settling_sphere", {})
     lig = settling.report(settling_runs["liggghts"], scene)
     yade = settling.report(settling_runs["yade"], scene)

@@ -1,11 +1,16 @@
 """U-tube through a porous block of fixed DEM spheres (paper sec 3.2, eqs 27-29), coupled through YADE.
 
-The short version (studies/u_tube/scene_short.json: dx = 2 m, 962 liquid particles, 1000 spheres, 15 s,
-C = 150 m^2 in eq 19) is in the regime of eq 27: the block's resistance dominates and Delta H decays
-without oscillating. Measured here: rate 0.240 1/s over 2.5-11.0 s (35 samples), R^2 = 0.984,
-C(eq 29) = 0.012 (an earlier state of the code gave 0.254 1/s and R^2 = 0.997); the control without the block oscillates (period 12.0 s) and is down
-to half of Delta H0 in 2.25 s (3.75 s with the block). Wall time of this module: 22 s on an idle
-machine (coupled run 14 s, control 6 s), 33-63 s with the second core busy.
+The short version (studies/u_tube/scene_short.json: dx = 2 m, 962 liquid particles, 1000 spheres of R = 0.5 m
+in a simple cubic block of Phi = 0.52, 15 s). With the Kozeny-Carman drag law the block's permeability
+k_KC = 2.2e-3 m^2 gives K = g k / nu = 2.15 m/s, and the tube is a damped manometer (eq 27 is its overdamped
+limit, analysis/u_tube.py): damping gamma = g L / (K L_col) = 0.6 1/s against omega0 = 0.52 1/s, so Delta H
+swings once through zero and is nearly gone within one period. Measured: |Delta H| falls from 10.0 m to
+1.69 m in the first half period (7.5 s; zero crossing at 5.1 s); without the block from 10.0 to 7.6 m in
+6.25 s (period 12.0 s). Read as a damped oscillator (gamma = 2 sigma, sigma the decay of the extrema,
+omega = pi / half period, omega0^2 = omega^2 + sigma^2), less the tube's own damping (the control's), the
+block gives K = 3.3 m/s: k = 0.64 k_KC at dx = 4 R, twice as coarse as the bed tests' range
+(tests/test_permeability.py: within 20 % of k_KC at dx = R to 2R). With the paper's eq 19 and the earlier
+C = 150 m^2 the tube decayed monotonically instead, because that drag was ~5x Kozeny-Carman's.
 """
 import math
 import os
@@ -27,27 +32,37 @@ def runs(tmp_path_factory):
     return block, control
 
 
-def test_short_u_tube_decays_exponentially_through_the_block(runs):
-    block, _ = runs
+def damping(run) -> tuple[float, float]:
+    """(sigma [1/s], omega [1/s]) from the first two extrema of |Delta H| (the start and the first swing)."""
+    (a0, a1), (t0, t1) = run["envelope_peaks"][:2], run["envelope_times"][:2]
+    half = t1 - t0
+    return math.log(a0 / a1) / half, math.pi / half
+
+
+def test_the_block_damps_the_u_tube_to_near_critical(runs):
+    block, control = runs
     assert block["status"] == "completed", block
     assert abs(block["delta_h0"] - 10.0) < 0.1, block["delta_h0"]  # 15 m and 5 m above the roof
     # About half of the block's volume is liquid particles (paper: 47.64 %; the 2 x 2 x 2 dither of
     # build.py keeps 4 of 8 lattice points per pore-filled group).
     assert 0.45 < block["liquid_fraction_in_block"] < 0.55, block["liquid_fraction_in_block"]
-    # Monotonic decay: Delta H never changes sign and never rises above its running minimum by more
-    # than the level noise (measured 0: the largest rise allowed is 3 V_p / A_leg = 0.24 m).
-    assert block["regime"] == "monotonic", block
-    assert block["max_rebound"] <= 0.25, block["max_rebound"]
-    # The fit window spans 0.7 to 0.1 of Delta H0 (a factor 7). R^2 > 0.98: the level staircase of
-    # 0.08 m steps costs little (measured 0.984), a decay linear in time over the same range gives
-    # 0.94, so the threshold asks for an exponential.
-    t0, t1 = block["window"]
-    assert t1 - t0 > 4.0 and block["n_points"] >= 16, block
-    assert block["r2"] > 0.98, block
-    assert 0.05 < block["rate"] < 1.0, block["rate"]
-    for key in ("K", "permeability", "C_eq29"):
-        assert math.isfinite(block[key]) and block[key] > 0, (key, block[key])
-    assert os.path.exists(block["plot"])
+    # One swing through zero, 5 % of Delta H0 or more past it, then nearly gone: the first extremum after
+    # the start is below 30 % of Delta H0 (measured 17 %) where the control's is above 60 % (76 %).
+    assert len(block["envelope_peaks"]) >= 2 and len(control["envelope_peaks"]) >= 2, (block, control)
+    assert block["envelope_peaks"][1] < 0.3 * block["delta_h0"], block["envelope_peaks"]
+    assert control["envelope_peaks"][1] > 0.6 * control["delta_h0"], control["envelope_peaks"]
+    # The block's damping is at least 3x the tube's own (measured 0.475 against 0.064 1/s in sigma).
+    sigma_b, omega_b = damping(block)
+    sigma_c, _ = damping(control)
+    assert sigma_b > 3 * sigma_c, (sigma_b, sigma_c)
+    # The block's Darcy K from the damped oscillator, against Kozeny-Carman's: measured 1.55 x at dx = 4 R.
+    # Bounds 0.5-2.5: a drag of the paper's eq 19 (5x or 1e-4x KC depending on its C) falls outside.
+    geo = block
+    phi, R, L = geo["solid_fraction"], geo["sphere_radius"], geo["block_length"]
+    omega0_sq = omega_b ** 2 + sigma_b ** 2
+    k_darcy = omega0_sq * L / (2 * 2 * (sigma_b - sigma_c))
+    k_kc = 9.81 * R ** 2 * (1 - phi) ** 3 / (45 * phi ** 2) / block["nu"]
+    assert 0.5 < k_darcy / k_kc < 2.5, (k_darcy, k_kc)
 
 
 def test_without_the_block_the_tube_oscillates_and_drains_faster(runs):
@@ -57,19 +72,20 @@ def test_without_the_block_the_tube_oscillates_and_drains_faster(runs):
     # ~ 12 s for the ~75 m liquid column) with only the tube's own losses: eq 27 does not apply.
     assert control["regime"] == "oscillating", control
     assert 9.0 < control["period"] < 16.0, control["period"]
-    assert control["rate"] < 0.5 * block["rate"], (control["rate"], block["rate"])  # envelope vs eq 27 rate
-    # And its first half-drain is clearly faster (measured 2.25 s against 3.75 s).
-    assert control["t_half"] < 0.8 * block["t_half"], (control["t_half"], block["t_half"])
+    # And its first half-drain is clearly faster (measured 2.25 s against 3.0 s).
+    assert control["t_half"] < 0.85 * block["t_half"], (control["t_half"], block["t_half"])
 
 
 @pytest.mark.full
 @pytest.mark.skipif(not os.environ.get("SPHDEM_FULL"), reason="full validation: SPHDEM_FULL=1")
 def test_darcy_constant_sets_the_fitted_permeability(tmp_path):
-    # Short-version resolution, two values of C in eq 19: a larger C must give a smaller permeability
-    # (this is the dependence a calibration against a target permeability inverts).
+    # The paper's law (drag_law = paper), short-version resolution, two values of C in eq 19: a larger C must
+    # give a smaller permeability (the dependence its calibration against a target permeability inverts).
     k = {}
     for c in (150.0, 500.0):
-        r = verification.u_tube(tmp_path, "scene_short.json", [f"coupling.darcy_constant={c}", "time.end=40"],
+        r = verification.u_tube(tmp_path, "scene_short.json", ["coupling.drag_law=paper",
+                                                              "coupling.viscous_multiplier=3.08",
+                                                              f"coupling.darcy_constant={c}", "time.end=40"],
                                 plot=False, timeout_s=900)
         assert r["status"] == "completed" and r["regime"] == "monotonic", r
         assert r["r2"] > 0.98, r
@@ -83,7 +99,8 @@ def test_paper_size_u_tube_with_the_papers_coupling_oscillates(tmp_path):
     # studies/u_tube/scene.json: 7500 liquid particles of dx = 1 m, 1000 spheres, the paper's k_visc = 3.08
     # and C = 8.07e-7 m^2 (lambda ~ 1), 60 s. The block's drag is too weak to damp the manometer mode:
     # Delta H swings through 0 and eq 27 does not apply; the envelope of |Delta H| still decays.
-    r = verification.u_tube(tmp_path, "scene.json", timeout_s=4 * 3600)
+    r = verification.u_tube(tmp_path, "scene.json", ["coupling.drag_law=paper", "coupling.viscous_multiplier=3.08"],
+                            timeout_s=4 * 3600)
     assert r["status"] == "completed", r
     assert r["regime"] == "oscillating", r
     assert len(r["envelope_peaks"]) >= 3 and r["rate"] > 0, r
@@ -93,9 +110,9 @@ def test_paper_size_u_tube_with_the_papers_coupling_oscillates(tmp_path):
 def test_u_tube_under_liggghts_gives_the_same_fit(runs, tmp_path):
     # The block's spheres are fixed, so the DEM only holds them: with LIGGGHTS in process instead of YADE
     # over MPI the liquid sees the same spheres; only round-off can differ. 1e-4: far
-    # below any physical change (the calibrated C moves the rate by percent).
+    # below any physical change (the drag constants move the swing by percent).
     block, _ = runs
     lig = verification.u_tube(tmp_path, "scene_short.json", plot=False, timeout_s=600, dem="liggghts")
     assert lig["status"] == "completed", lig
-    assert lig["rate"] == pytest.approx(block["rate"], rel=1e-4)
-    assert lig["r2"] == pytest.approx(block["r2"], rel=1e-4)
+    assert lig["envelope_peaks"][:2] == pytest.approx(block["envelope_peaks"][:2], rel=1e-4)
+    assert lig["zero_crossings"][:1] == pytest.approx(block["zero_crossings"][:1], rel=1e-4)

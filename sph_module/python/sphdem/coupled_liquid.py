@@ -52,6 +52,7 @@ class CoupledLiquid:
         else:
             self.sim, particles = make_simulation(scene, extra_walls)
             self.coupling, values = make_coupling(scene, self.sim)
+            self.coupling_values = values
         law = values["drag_law"]
         constant = (f"c_KC = {values['kozeny_carman_multiplier']:.4g} ({values['kozeny_carman_multiplier_source']})"
                     if law == "kozeny_carman" else
@@ -93,6 +94,28 @@ class CoupledLiquid:
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies))
         self.start_wall = self.last_progress = wallclock.perf_counter()
         return self._forces()
+
+    def coupling_stats(self) -> dict:
+        """The coupling's state in the bed at the last evaluation, per sphere within reach and per liquid
+        particle (recorded by the mixer, sphdem/mixer/fluid_side.py)."""
+        from sphdem import _core
+        phi_s = np.asarray(self.coupling.sphere_solid_fraction)
+        factor = np.asarray(self.coupling.sphere_relaxation)
+        drag = np.asarray(self.coupling.sphere_drag_coefficients)
+        touched = drag > 0
+        out = {"sphere_solid_fraction": phi_s[touched],
+               "liquid_solid_fraction": np.asarray(self.coupling.solid_fraction)[self.liquid_mask]}
+        mass = getattr(self, "sphere_mass", None)
+        if mass is not None and len(mass) == len(self.bodies) and math.isfinite(self.dem_dt):
+            m = mass if self.selected is None else mass[self.selected]
+            out["drag_ratio"] = (drag / factor * self.dem_dt / m)[touched]
+        v = self.coupling_values
+        k_visc, c_kc = v["viscous_multiplier"], v["kozeny_carman_multiplier"]
+        if v["drag_law"] == "kozeny_carman" and k_visc > 0:
+            p = np.clip(phi_s[touched], 0.0, 1.0 - 1e-6)
+            dilute = k_visc * (1 - p) ** 2 * (1 + 1.5 * np.sqrt(p))
+            out["lambda_equivalent"] = np.array([_core.drag_correction(x, k_visc, c_kc) for x in p]) / dilute
+        return out
 
     def _other_forces(self, bodies: np.ndarray) -> np.ndarray:
         """The DEM's forces on each sphere besides the liquid's (weight, contacts) [N], as the relaxation of
@@ -168,7 +191,7 @@ class CoupledLiquid:
             self.recorder.sample(sim.time, self.bodies, self.forces)
             self.next_series += self.series_dt
         if side:
-            side.maybe_record(sim.time, self.bodies, sim)
+            side.maybe_record(sim.time, self.bodies, sim, coupling_stats=self.coupling_stats)
         if self.snap_dt > 0 and sim.time >= self.next_snap * (1 - 1e-12):
             self.result_file.snapshot(sim)
             self.next_snap += self.snap_dt
@@ -227,7 +250,7 @@ class CoupledLiquid:
         f = self.result_file
         f.snapshot(self.sim)
         if self.side and status == "completed" and self.bodies is not None:
-            self.side.maybe_record(self.sim.time, self.bodies, self.sim, force=True)
+            self.side.maybe_record(self.sim.time, self.bodies, self.sim, force=True, coupling_stats=self.coupling_stats)
         f.f.attrs["mean_exchanged_spheres"] = self.exchanged_total / max(1, self.exchanges)
         f.f.attrs["explicit_drag_limit_min_s"] = self.explicit_drag_min
         f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())

@@ -37,11 +37,14 @@ def report(path, scene: dict) -> dict:
                                float(np.linalg.norm(scene["gravity"])))
     out = terminal_velocity(path)
     out["stokes_velocity"] = v_stokes
-    out["relative_error"] = out["terminal_velocity"] / v_stokes - 1
+    out["relative_error_unbounded"] = out["terminal_velocity"] / v_stokes - 1
+    out["reference_velocity"] = v_stokes
     if vessel:
+        # The sphere settles on the axis of a cylinder: its reference is Stokes slowed by the wall.
         factor = haberman_sayre_factor(sphere["radius"], vessel[0]["cylinder"]["radius"])
         out["wall_factor"] = factor
-        out["stokes_in_cylinder"] = v_stokes / factor
+        out["stokes_in_cylinder"] = out["reference_velocity"] = v_stokes / factor
+    out["relative_error"] = out["terminal_velocity"] / out["reference_velocity"] - 1
     return out
 
 

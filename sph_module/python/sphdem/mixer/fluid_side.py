@@ -7,7 +7,12 @@ HDF5 layout, group /mixer:
            rve_size [m], liquid_particle_volume [m^3], blade_count
   time (F,) [s], blade_angle (F,) [rad], solid_position (F, N, 3) float32 [m], solid_species (N,) int8,
   solid_radius (N,) float32 [m], liquid_position (F, L, 3) float32 [m], mixing_index (F,) (eq 25,
-  1 = segregated), lacey_index (F,) (1 = mixed)
+  1 = segregated), lacey_index (F,) (1 = mixed);
+  the coupling in the bed, percentiles 10 / 50 / 90 over the solids within the liquid's reach (NaN when
+  none): sphere_solid_fraction (F, 3) Phi_s of the drag law, drag_ratio (F, 3) K dt / M of the plain drag
+  (the DEM step's relaxation factor handles any value), lambda_equivalent (F, 3) F_hat(Phi_s) over its
+  Stokes term (eq 19's lambda in the default law's terms); liquid_solid_fraction (F, 3) eq 20's Phi over
+  the liquid particles
 """
 from __future__ import annotations
 
@@ -21,6 +26,9 @@ from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
 from sphdem.output import append_row
+
+
+COUPLING_STATS = ("sphere_solid_fraction", "drag_ratio", "lambda_equivalent", "liquid_solid_fraction")
 
 
 def blade_walls(scene: dict) -> list:
@@ -68,6 +76,8 @@ class MixerFluidSide:
         g.create_dataset("solid_radius", data=bed["radii"].astype(np.float32))
         for name in ("time", "blade_angle", "mixing_index", "lacey_index"):
             g.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8")
+        for name in COUPLING_STATS:
+            g.create_dataset(name, shape=(0, 3), maxshape=(None, 3), dtype="f8")
         g.create_dataset("solid_position", shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4",
                          chunks=(1, n, 3), compression="gzip", compression_opts=1)
         g.create_dataset("liquid_position", shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
@@ -82,8 +92,9 @@ class MixerFluidSide:
             w.point, w.axes, w.angular_velocity = centre, axes, [0.0, 0.0, omega]
             sim.set_wall(self.first + k, w)
 
-    def maybe_record(self, t: float, bodies: np.ndarray, sim, force: bool = False) -> None:
-        """A frame when the record interval has passed (or `force`: the final state)."""
+    def maybe_record(self, t: float, bodies: np.ndarray, sim, force: bool = False, coupling_stats=None) -> None:
+        """A frame when the record interval has passed (or `force`: the final state). `coupling_stats`: a
+        callable returning {name: values} for COUPLING_STATS (CoupledLiquid.coupling_stats)."""
         if not force and t < self.next_frame * (1 - 1e-12) - 1e-15:
             return
         self.next_frame += self.m["record_interval"]
@@ -98,4 +109,10 @@ class MixerFluidSide:
                             ("lacey_index", lacey), ("solid_position", solids.astype(np.float32)),
                             ("liquid_position", liquid.astype(np.float32))):
             append_row(self.group[name], value)
+        stats = coupling_stats() if coupling_stats else {}
+        for name in COUPLING_STATS:
+            if name in self.group:
+                values = np.asarray(stats.get(name, ()), float)
+                values = values[np.isfinite(values)]
+                append_row(self.group[name], np.percentile(values, [10, 50, 90]) if len(values) else np.full(3, np.nan))
         self.last_index = xi
