@@ -57,7 +57,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "liggghts_sph" / "dam_break.in.template"
-MARTIN_MOYCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "dam-break" / "martin-moyce-1952-a2.25in.csv"
+MARTIN_MOYCE = HERE.parent / "studies" / "dam_break" / "reference" / "martin-moyce-1952-a2.25in.csv"
 LIGGGHTS = "/usr/bin/liggghts"
 CODE_NAME = "liggghts-3.8-sph"
 

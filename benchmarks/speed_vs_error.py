@@ -301,9 +301,7 @@ def point_at(root: Path) -> None:
     # PYTHONPATH wins over the checkout's sphdem.pth in the fluid program and in YADE's scripts too.
     os.environ["PYTHONPATH"] = python_dir + (os.pathsep + os.environ["PYTHONPATH"] if os.environ.get("PYTHONPATH") else "")
     sys.path.insert(0, python_dir)
-    reference = REPO.parent / "shared" / "reference" / "dam-break"  # found beside the checkout, not the copy
-    if reference.is_dir():
-        os.environ.setdefault("SPHDEM_REFERENCE_DIR", str(reference))
+    # The dam-break reference data (studies/dam_break/reference) travel with the copy.
 
 
 def machine_info() -> dict:

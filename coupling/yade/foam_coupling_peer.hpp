@@ -1,6 +1,6 @@
 // Fluid side of YADE's FoamCoupling serial point-mode protocol (Debian yade 2023.02a).
 //
-// Protocol as measured in ../shared/notes/yade-foamcoupling-protocol.md. YADE is world
+// Protocol as measured in docs/yade_foamcoupling_protocol.md. YADE is world
 // rank 0; fluid ranks are 1..P. One exchange, in this order (YADE's FoamCoupling::action()):
 //   receive_bodies()      1. MPI_Bcast(int sz)            sz < 0: terminate (see below)
 //                         2. MPI_Bcast(double[10*sz])     x y z vx vy vz wx wy wz radius per body

@@ -11,12 +11,12 @@ import numpy as np
 
 from sphdem.output import read_snapshots
 
-REFERENCE_DIR = Path(__file__).resolve().parents[4].parent / "shared" / "reference" / "dam-break"
+REFERENCE_DIR = Path(__file__).resolve().parents[4] / "studies" / "dam_break" / "reference"
 
 
 def reference_dir() -> Path:
-    """../shared/reference/dam-break beside the checkout (the workplace's read-only reference data),
-    or $SPHDEM_REFERENCE_DIR."""
+    """studies/dam_break/reference of the checkout (the experiments, with their citations), or
+    $SPHDEM_REFERENCE_DIR."""
     env = os.environ.get("SPHDEM_REFERENCE_DIR")
     for candidate in ([Path(env)] if env else []) + [REFERENCE_DIR]:
         if candidate.is_dir():

@@ -9,7 +9,7 @@ Import this INSIDE yade's Python (the DEM script run by ``yade -x``). Typical sc
     O.run(n, True)
     attach.finish()                        # unambiguous terminate, MPI_Finalize, exit; no return
 
-Protocol facts this relies on: ../shared/notes/yade-foamcoupling-protocol.md (Debian yade
+Protocol facts this relies on: docs/yade_foamcoupling_protocol.md (Debian yade
 2023.02a). YADE is world rank 0, the fluid ranks are 1..P.
 """
 import os
