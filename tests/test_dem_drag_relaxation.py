@@ -20,9 +20,11 @@ from sphdem.coupled_liquid import CoupledLiquid
 R, DEM_DT = 0.006, 1e-4  # sphere radius [m], DEM step [s]
 
 
-def liquid(tmp_path, solver="implicit", fixed=False):
-    """A periodic 0.1 m block of still liquid (nu = 0.05 m^2/s, 1,000 particles) with one sphere in it."""
-    raw = {"name": "drag", "gravity": [0, 0, 0], "time": {"end": 1.0}, "dem": {"dt": DEM_DT},
+def liquid(tmp_path, solver="implicit", fixed=False, gravity=(0.0, 0.0, 0.0)):
+    """A periodic 0.1 m block of still liquid (nu = 0.05 m^2/s, 1,000 particles) with one sphere in it. With
+    `gravity`, the liquid carries the opposite body force (it stays at rest) and the sphere has a weight."""
+    raw = {"name": "drag", "gravity": list(gravity), "body_force": [-g for g in gravity], "time": {"end": 1.0},
+           "dem": {"dt": DEM_DT},
            "liquid": {"sound_speed": 10.0, "kinematic_viscosity": 0.05, "artificial_viscosity": 0.0,
                       "particle_spacing": 0.01, "viscosity_solver": solver,
                       "regions": [{"box": {"lo": [0, 0, 0], "hi": [0.1] * 3}}]},
@@ -52,13 +54,14 @@ def test_drag_coefficient_is_the_force_per_unit_relative_velocity(tmp_path):
     np.testing.assert_allclose(0.5 * (f_plus - f_minus), -k * v, rtol=1e-12, atol=1e-14 * k)
 
 
-def dem_loop(tmp_path, ratio: float, steps: int = 40, relax: bool = True, push=(0.0, 0.0, 0.0), solver="implicit"):
+def dem_loop(tmp_path, ratio: float, steps: int = 40, relax: bool = True, push=(0.0, 0.0, 0.0), solver="implicit",
+             gravity=(0.0, 0.0, 0.0)):
     """The sphere, given 0.01 m/s in still liquid (and a constant DEM force `push` [N] besides the liquid's),
     its mass set so that K dt / M = ratio with the plain drag coefficient K. relax=False withholds the masses
     from the coupling (the plain explicit drag). Returns (relative x-velocities, total momenta, K, M); the
     momenta at the step's instant: the liquid's after its closing kick, the sphere's leapfrog velocity
     v(n+1/2) advanced by the half kick dt/2 (F + push)/M that the next step opens with."""
-    liq = liquid(tmp_path, solver=solver)
+    liq = liquid(tmp_path, solver=solver, gravity=gravity)
     x, v = np.array([0.05, 0.05, 0.05]), np.array([0.01, 0.0, 0.0])
     liq.coupling.set_spheres(x[None, :], v[None, :], np.array([R]))
     liq.sim.refresh_rates()
@@ -68,7 +71,7 @@ def dem_loop(tmp_path, ratio: float, steps: int = 40, relax: bool = True, push=(
     f = liq.start(sphere(x, v))[0]
     if not relax:
         liq.sphere_mass = np.zeros(0)  # the coupling then gets no masses: no factor
-    push = np.asarray(push, float)
+    push = np.asarray(push, float) + m * np.asarray(gravity, float)  # the DEM applies the weight
     liquid_mask = np.asarray(liq.sim.kind) == 0
     history, momentum = [], []
     for _ in range(steps):
@@ -123,34 +126,37 @@ def test_relaxed_drag_is_monotone_and_exchanges_momentum_exactly(tmp_path, ratio
     assert np.abs(momentum - momentum[0]).max() < 1e-15 * scale, momentum
 
 
-def test_relaxed_drag_keeps_the_slip_of_a_pushed_sphere(tmp_path):
-    # A constant DEM force P on the sphere (as its weight or a contact would be) at K dt / M = 1, where the
-    # plain explicit drag is still stable (it relaxes in one step): relaxed and plain must give the same slip,
-    # because the coupling is handed the DEM's other forces (reconstructed from its last step) and hands the
-    # DEM phi (F_p + P + K (u - v)) - P. Measured: 1.8 % apart after 50 steps, 1.7 % after 100 (the sphere
-    # moving through the lattice changes K by a few %). Bound 5 %. Without the other forces the relaxed
-    # slip would come out P / (phi K), 1 / phi(1) = 1.58 times too large: checked too.
+def test_relaxed_drag_keeps_the_slip_of_a_sphere_pulled_by_its_weight(tmp_path):
+    # The sphere's weight M g pulls it through the liquid (which carries the opposite body force and stays
+    # at rest) at K dt / M = 1, where the plain explicit drag is still stable (it relaxes in one step):
+    # relaxed and plain must give the same slip, because the coupling is handed the weight and hands the
+    # DEM phi (F_p + M g + K (u - v)) - M g. Measured: 1.8 % apart after 50 steps, 1.7 % after 100 (the
+    # sphere moving through the lattice changes K by a few %). Bound 5 %. Without the weight the relaxed
+    # slip would come out M g / (phi K), 1 / phi(1) = 1.58 times too large: checked too. (Contacts are not
+    # handed over: sphdem/coupled_liquid.py, _other_forces, says why.)
     (tmp_path / "probe").mkdir()
     liq = liquid(tmp_path / "probe")
     liq.coupling.set_spheres(np.array([[0.05, 0.05, 0.05]]), np.zeros((1, 3)), np.array([R]))
     liq.sim.refresh_rates()
-    push = (0.5 * float(np.asarray(liq.coupling.sphere_drag_coefficients)[0]) * 0.01, 0.0, 0.0)  # ~5 mm/s
+    k = float(np.asarray(liq.coupling.sphere_drag_coefficients)[0])
+    m = k * DEM_DT / 1.0
+    g = (0.5 * k * 0.01 / m, 0.0, 0.0)  # a weight that gives a slip of ~5 mm/s
     slips = {}
     for name, relax in (("plain", False), ("relaxed", True)):
         (tmp_path / name).mkdir()
-        history, _, _, _ = dem_loop(tmp_path / name, 1.0, steps=100, push=push, relax=relax)
+        history, _, _, _ = dem_loop(tmp_path / name, 1.0, steps=100, relax=relax, gravity=g)
         slips[name] = history[[49, 99]]
     np.testing.assert_allclose(slips["relaxed"], slips["plain"], rtol=0.05)
 
-    class NoOther(CoupledLiquid):
+    class NoWeight(CoupledLiquid):
         def _other_forces(self, bodies):
             return np.zeros((len(bodies), 3))
 
-    (tmp_path / "no_other").mkdir()
+    (tmp_path / "no_weight").mkdir()
     original = globals()["CoupledLiquid"]
     try:
-        globals()["CoupledLiquid"] = NoOther
-        history, _, _, _ = dem_loop(tmp_path / "no_other", 1.0, steps=100, push=push)
+        globals()["CoupledLiquid"] = NoWeight
+        history, _, _, _ = dem_loop(tmp_path / "no_weight", 1.0, steps=100, gravity=g)
     finally:
         globals()["CoupledLiquid"] = original
     assert np.all(history[[49, 99]] > 1.3 * slips["plain"]), (history[[49, 99]], slips["plain"])

@@ -11,9 +11,9 @@ applies the returned (n, 3) forces [N] in the same DEM step. Per DEM step of len
 
 Both sides thus use forces evaluated at the same instant, and momentum is exchanged exactly: with n
 sub-steps the liquid is kicked by the forces at the end of each, so the DEM gets their mean (the impulse
-the liquid gave over the DEM step, divided by dt). The coupling also gets each sphere's DEM mass and the
-DEM step, so the drag it hands over makes the DEM's explicit step an exact exponential relaxation
-(coupling/include/sphdem/coupling/darcy.hpp, relaxation_factor) at any K dt / M. YADE calls
+the liquid gave over the DEM step, divided by dt). The coupling also gets each sphere's DEM mass, the
+DEM step and its weight, so the drag it hands over makes the DEM's explicit step an exact exponential
+relaxation (coupling/include/sphdem/coupling/darcy.hpp, relaxation_factor) at any K dt / M. YADE calls
 begin() before it waits for the spheres (the liquid's kick and drift overlap YADE's step); LIGGGHTS calls
 step() = begin() + finish() from its fix.
 """
@@ -77,7 +77,6 @@ class CoupledLiquid:
         self.selected = None
         self.dem_dt = float("nan")
         self.force_sum = None  # sum of the sub-step-end forces of the DEM step under way [N]
-        self.other_forces = None  # the DEM's non-liquid forces on the spheres, estimated (_other_forces) [N]
         self.substeps_total = self.exchanged_total = self.exchanges = 0
         self.explicit_drag_min = math.inf  # smallest explicit drag bound met so far [s]
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
@@ -118,20 +117,21 @@ class CoupledLiquid:
         return out
 
     def _other_forces(self, bodies: np.ndarray) -> np.ndarray:
-        """The DEM's forces on each sphere besides the liquid's (weight, contacts) [N], as the relaxation of
-        the drag needs them: from the DEM's own last step, M (v_new - v_old) / dt minus the liquid force it
-        was handed (both backends step v += dt F / M between two exchanges). Lags one DEM step; the weight
-        alone before the first step."""
-        weight = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]
-        if (self.forces is None or self.bodies is None or len(self.bodies) != len(bodies)
-                or not math.isfinite(self.dem_dt) or self.dem_dt <= 0):
-            return weight
-        return self.sphere_mass[:, None] * (bodies[:, 3:6] - self.bodies[:, 3:6]) / self.dem_dt - self.forces
+        """The DEM's forces on each sphere besides the liquid's that the relaxation of the drag includes [N]:
+        the weight M g, known exactly. Contacts are left out: reconstructed from the DEM's last step
+        (M (v_new - v_old) / dt minus the liquid force it was handed) they would make a resting bed's
+        contacts carry its whole weight and drag, but a blade hitting spheres in a strongly coupled liquid
+        then hands its impact, through (1 - phi), to the few light liquid particles around each sphere
+        within one step, and the liquid blew up (measured: the soft-contact tiny mixer, 31 m/s at 0.02 s).
+        So for a sphere with K dt / M >~ 1 the DEM sees its contact forces scaled by phi (as an inertia
+        M / phi for the contacts), and the liquid carries the weight that the contacts do not."""
+        return self.sphere_weight
 
     def _set_masses(self, bodies: np.ndarray) -> None:
         """The DEM masses [kg] and step [s] the coupling needs for the drag's relaxation factor (the step is
         set again by every begin(); the scene's, when it has one, serves the first exchange)."""
         self.sphere_mass = self.scene["solids"]["density"] * (4.0 / 3.0) * math.pi * np.asarray(bodies)[:, 6] ** 3
+        self.sphere_weight = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]  # [N]
         if self.scene["dem"]["dt"]:
             self.coupling.set_dem_time_step(self.scene["dem"]["dt"])
 
@@ -205,24 +205,32 @@ class CoupledLiquid:
             log(f"t = {sim.time:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
                 f"(its step {limit:.3g} s, set by the {bound})")
             self.logged_sub = (n_sub, bound)
-        self.n_sub = n_sub
         self.coupling.set_dem_time_step(dem_dt)
-        tau = dem_dt / self.n_sub
-        self.force_sum = np.zeros((len(self.bodies), 3))
-        for _ in range(self.n_sub - 1):  # spheres move kinematically during the liquid's sub-steps
+        tau = dem_dt / n_sub
+        remaining, taken = dem_dt, 1
+        self.force_sum = np.zeros((len(self.bodies), 3))  # sum of tau_k F_k over the sub-steps so far [N s]
+        while remaining > tau * (1 + 1e-9):  # spheres move kinematically during the liquid's sub-steps
             self._begin_substep(tau)
             self.bodies[:, 0:3] += tau * self.bodies[:, 3:6]
             self._set_spheres(self.bodies)
             sim.end_step()
-            self.force_sum += self._forces()  # the liquid was kicked with these: the DEM gets their share
-        self._begin_substep(tau)
+            self.force_sum += tau * self._forces()  # the liquid was kicked with these: the DEM gets their share
+            remaining -= tau
+            taken += 1
+            # The limit is taken once per DEM step and may fall during it (a drag that grows as the liquid
+            # moves in among the spheres): then the rest of the step is split again, evenly. (Momentum is
+            # then exchanged to within the change of tau, not exactly: the even split keeps it exact.)
+            now = sim.stable_limit()[0] * self.courant_ratio
+            if tau > now:
+                tau = remaining / math.ceil(remaining / now * (1 - 1e-12))
+        self.n_sub = taken
+        self.last_tau = remaining
+        self._begin_substep(remaining)
 
     def finish(self, bodies: np.ndarray) -> np.ndarray:
         # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
         # step, which the next begin() may move kinematically.
-        bodies = np.asarray(bodies, dtype=float)
-        self.other_forces = self._other_forces(bodies)
-        self.bodies = bodies
+        self.bodies = np.asarray(bodies, dtype=float)
         self._set_spheres(self.bodies)
         self.sim.end_step()
         self.substeps_total += self.n_sub
@@ -230,7 +238,7 @@ class CoupledLiquid:
         self.exchanges += 1
         forces = self._forces()
         if self.n_sub > 1 and self.force_sum is not None and self.force_sum.shape == forces.shape:
-            forces = self.forces = (self.force_sum + forces) / self.n_sub
+            forces = self.forces = (self.force_sum + self.last_tau * forces) / self.dem_dt
         # What an explicit drag would have needed (with the implicit solver it does not bound the step).
         self.explicit_drag_min = min(self.explicit_drag_min, self.coupling.explicit_drag_limit)
         self._progress()
@@ -282,9 +290,7 @@ class CoupledLiquid:
             mass = self.sphere_mass if self.selected is None else self.sphere_mass[self.selected]
         self.coupling.set_spheres(b[:, 0:3], b[:, 3:6], b[:, 6], mass)
         if mass is not None:
-            other = getattr(self, "other_forces", None)
-            if other is None or len(other) != len(bodies):
-                other = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]
+            other = self._other_forces(bodies)
             self.coupling.set_sphere_other_forces(other if self.selected is None else other[self.selected])
 
     def _in_reach(self, bodies: np.ndarray) -> np.ndarray | None:
