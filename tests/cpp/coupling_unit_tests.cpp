@@ -476,6 +476,18 @@ static void drag_law_hand_values() {
   CHECK(close(sphere_drag_coefficient(1000.0, 2.0, 0.1, 0.5, 0.0, 1.0), 6 * M_PI * 200.0 * 0.5 * 20.0, 1e-15), "K(0.5)");
 }
 
+// |sum_i m_i a_i + sum_s F_s| over sum_i |m_i a_i|: action = reaction between liquid and spheres.
+static double momentum_residual(const ParticleArrays& p, const std::vector<double>& acc, const std::vector<double>& force) {
+  double total[3] = {0, 0, 0}, scale = 0.0;
+  for (std::size_t i = 0; i < p.count; ++i)
+    for (int a = 0; a < 3; ++a) {
+      total[a] += p.mass[i] * acc[3 * i + a];
+      scale += std::abs(p.mass[i] * acc[3 * i + a]);
+    }
+  for (std::size_t k = 0; k < force.size(); ++k) total[k % 3] += force[k];
+  return std::max({std::abs(total[0]), std::abs(total[1]), std::abs(total[2])}) / scale;
+}
+
 // With the DEM masses and step, each sphere's pair rates carry phi(K dt / M): the forces are the reference's
 // (factor 1) with the drag part scaled per sphere, K is reported with the factor, and momentum is exact.
 static void relaxation_scales_each_sphere() {
@@ -494,7 +506,7 @@ static void relaxation_scales_each_sphere() {
   std::vector<double> a1(3 * sc.p.count, 0.0), a2(3 * sc.p.count, 0.0);
   plain.add_acceleration(p1, p1.velocity.data(), a1.data());
   relaxed.add_acceleration(p2, p2.velocity.data(), a2.data());
-  double worst = 0.0, total[3] = {0, 0, 0}, scale = 0.0;
+  double worst = 0.0;
   bool some_strong = false;
   for (std::size_t s = 0; s < 4; ++s) {
     const double K = plain.sphere_drag_coefficients()[s], x = K * dt / masses[s];
@@ -505,15 +517,7 @@ static void relaxation_scales_each_sphere() {
   }
   CHECK(some_strong, "the test needs a sphere with K dt / M > 10");
   CHECK(worst < 1e-13, "relaxation factor or K differ from (1 - e^-x)/x by %.3g", worst);
-  for (std::size_t i = 0; i < sc.p.count; ++i)
-    for (int a = 0; a < 3; ++a) {
-      total[a] += sc.p.mass[i] * a2[3 * i + a];
-      scale += std::abs(sc.p.mass[i] * a2[3 * i + a]);
-    }
-  for (std::size_t s = 0; s < sc.sr.size(); ++s)
-    for (int a = 0; a < 3; ++a) total[a] += relaxed.sphere_forces()[3 * s + a];
-  CHECK(std::max({std::abs(total[0]), std::abs(total[1]), std::abs(total[2])}) < 1e-14 * scale,
-        "relaxed drag: momentum not conserved");
+  CHECK(momentum_residual(sc.p, a2, relaxed.sphere_forces()) < 1e-14, "relaxed drag: momentum not conserved");
   CHECK(relaxed.stable_time_step() > plain.stable_time_step(), "the factored drag must relax the liquid's drag bound");
 
   // With the DEM's other forces F_o as well: the DEM's explicit step v' = v + dt (F_o + F)/M must be the exact
@@ -540,15 +544,7 @@ static void relaxation_scales_each_sphere() {
   }
   CHECK(err < 1e-12 * ref_scale, "relaxed force with other forces differs from phi (F + F_o) - F_o by %.3g of %.3g",
         err, ref_scale);
-  double sum3[3] = {0, 0, 0}, scale3 = 0.0;
-  for (std::size_t i = 0; i < sc.p.count; ++i)
-    for (int a = 0; a < 3; ++a) {
-      sum3[a] += sc.p.mass[i] * a3[3 * i + a];
-      scale3 += std::abs(sc.p.mass[i] * a3[3 * i + a]);
-    }
-  for (std::size_t s = 0; s < sc.sr.size(); ++s)
-    for (int a = 0; a < 3; ++a) sum3[a] += full.sphere_forces()[3 * s + a];
-  CHECK(std::max({std::abs(sum3[0]), std::abs(sum3[1]), std::abs(sum3[2])}) < 1e-14 * scale3,
+  CHECK(momentum_residual(sc.p, a3, full.sphere_forces()) < 1e-14,
         "relaxed drag with other forces: momentum not conserved");
 }
 
