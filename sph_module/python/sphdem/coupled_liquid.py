@@ -76,7 +76,7 @@ class CoupledLiquid:
         self._init_reach()
         self.selected = None
         self.dem_dt = float("nan")
-        self.force_sum = None  # sum of the sub-step-end forces of the DEM step under way [N]
+        self.force_sum = None  # sum of tau_k F_k over the sub-steps of the DEM step under way [N s]
         self.substeps_total = self.exchanged_total = self.exchanges = 0
         self.explicit_drag_min = math.inf  # smallest explicit drag bound met so far [s]
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
@@ -110,10 +110,9 @@ class CoupledLiquid:
             out["drag_ratio"] = (drag / factor * self.dem_dt / m)[touched]
         v = self.coupling_values
         k_visc, c_kc = v["viscous_multiplier"], v["kozeny_carman_multiplier"]
-        if v["drag_law"] == "kozeny_carman" and k_visc > 0:
-            p = np.clip(phi_s[touched], 0.0, 1.0 - 1e-6)
-            dilute = k_visc * (1 - p) ** 2 * (1 + 1.5 * np.sqrt(p))
-            out["lambda_equivalent"] = np.array([_core.drag_correction(x, k_visc, c_kc) for x in p]) / dilute
+        if v["drag_law"] == "kozeny_carman" and k_visc > 0:  # F_hat over its Stokes term (c_KC = 0)
+            out["lambda_equivalent"] = np.array([_core.drag_correction(x, k_visc, c_kc) / _core.drag_correction(x, k_visc, 0.0)
+                                                 for x in phi_s[touched]])
         return out
 
     def _other_forces(self, bodies: np.ndarray) -> np.ndarray:
