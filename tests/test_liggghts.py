@@ -167,3 +167,34 @@ def test_tiny_mixer_mixes_alike_under_yade_and_liggghts(tiny_mixers):
     r = compare([tiny_mixers["one"], tiny_mixers["seed2"]], [tiny_mixers["yade"]], start_time=0.05, k_sigma=3.0)
     assert r["seed_difference_rms"] > 0, "two seeds gave identical curves: the scatter estimate is void"
     assert r["agree"], {k: r[k] for k in ("seed_difference_rms", "backend_difference_rms", "band")}
+
+
+def test_a_very_light_sphere_relaxes_without_overshoot_through_both_backends(tmp_path):
+    # The settling sphere made 10,000 x lighter than the liquid (0.5 kg/m^3): K = 6 pi rho nu R (1 - Phi) F_hat
+    # ~ 1.4e5 kg/s on M = 0.26 kg, so the DEM step of 2 ms has K dt / M ~ 1,000 once it is released at
+    # t = 1 s. The plain explicit drag would multiply its slip by ~ -1,000 per step (and the run used to stop
+    # there); with the relaxation factor both DEMs integrate it exactly: the sphere takes the velocity of the
+    # liquid around it plus the slip its net buoyancy sustains, within a step. That liquid first swings
+    # (measured: -0.11 m/s 0.01 s after the release, back through zero within 0.05 s, as the liquid the held
+    # sphere had stopped is set free and takes the buoyancy the sphere hands it) and then rises with the
+    # sphere at 0.028 m/s. Bounds: never faster than 0.5 m/s (an exploding explicit drag is at 1e3^n), rising
+    # over the last 0.15 s and below twice Stokes' rise speed in the cylinder there (0.043 m/s; the tank's own
+    # circulation adds ~0.01 m/s either way), and the same in both backends to 3 % (measured 1.3 %: YADE hands
+    # the coupling v(n - 1/2) with x(n), LIGGGHTS v(n + 1/2) with x(n + 1), and at K dt / M = 1,000 the
+    # sphere's velocity is the liquid's at that half step; the dense settling sphere agrees to 6e-5).
+    sets = {"solids.density": 0.5, "time.end": 1.3, "output.series_interval": 0.01}
+    yade_out, lig_out = tmp_path / "yade.h5", tmp_path / "lig.h5"
+    assert run_coupled_scene(SETTLING, yade_out, [f"{k}={v}" for k, v in sets.items()], timeout_s=300) == 0
+    assert run_coupled(SETTLING, lig_out, sets, 1, timeout_s=300) == 0
+    rise = {}
+    for name, out in (("yade", yade_out), ("liggghts", lig_out)):
+        with h5py.File(out, "r") as f:
+            assert f.attrs["status"] == "completed"
+            t = f["coupled/time"][()]
+            vz = f["coupled/sphere_velocity"][:, 0, 2]
+        assert np.abs(vz).max() < 0.5, (name, np.abs(vz).max())
+        late = vz[t > 1.15]
+        assert len(late) > 10 and np.all(late > 0), (name, late)
+        assert late.max() < 2 * 0.0545 / 1.263, (name, late.max())
+        rise[name] = late.mean()
+    assert rise["liggghts"] == pytest.approx(rise["yade"], rel=0.03), rise
