@@ -133,10 +133,14 @@ static Reference reference(const Scene& sc) {
     r.phi[i] = solid > 0 ? solid / (p.density[i] + solid) : 0.0;
     r.density[i] = p.density[i] + solid;
   }
+  // Per sphere: its pressure P_s (Shepard average, inverse Tait) and, for the default law, Phi_s = sum w Phi_i /
+  // sum w with w = (m_i / rho_i) W_is and K_s = 6 pi rho nu R (1 - Phi_s) F_hat(Phi_s), written out.
   r.ps.assign(ns, 0.0);
   r.rhos.assign(ns, cp.liquid_rest_density);
+  r.K.assign(ns, 0.0);
+  r.S.assign(ns, 0.0);
   for (std::size_t s = 0; s < ns; ++s) {
-    double sw = 0, spw = 0;
+    double sw = 0, spw = 0, S = 0, SP = 0;
     for (std::size_t i = 0; i < n; ++i) {
       if (!p.is_fluid(i)) continue;
       double d[3];
@@ -144,27 +148,14 @@ static Reference reference(const Scene& sc) {
       if (q >= two_h) continue;
       sw += kern.value(q);
       spw += kern.value(q) * p.pressure[i];
+      const double w = p.mass[i] / r.density[i] * kern.value(q);
+      S += w;
+      SP += w * r.phi[i];
     }
     if (sw > 0) {
       r.ps[s] = spw / sw;
       if (cp.clamp_negative_pressure) r.ps[s] = std::max(r.ps[s], 0.0);
       r.rhos[s] = eos.density(r.ps[s]);
-    }
-  }
-  // Default law: per sphere, Phi_s = sum w Phi_i / sum w with w = (m_i / rho_i) W_is, and
-  // K_s = 6 pi rho nu R (1 - Phi_s) F_hat(Phi_s), written out.
-  r.K.assign(ns, 0.0);
-  r.S.assign(ns, 0.0);
-  for (std::size_t s = 0; s < ns; ++s) {
-    double S = 0, SP = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!p.is_fluid(i)) continue;
-      double d[3];
-      const double q = sep(i, s, d);
-      if (q >= two_h) continue;
-      const double w = p.mass[i] / r.density[i] * kern.value(q);
-      S += w;
-      SP += w * r.phi[i];
     }
     if (S <= 0) continue;
     const double P = std::min(SP / S, 1.0 - 1e-6), Q = 1 - P;
