@@ -560,11 +560,10 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   }
 
   // K of each sphere, and the factor that makes the DEM's explicit step an exact exponential relaxation;
-  // with the DEM's other forces, the share (1 - phi) F_other / K that goes through the drag to the liquid.
+  // then the share (1 - phi)(F_p + F_other) / K of the other forces that goes through the drag to the liquid.
   const bool relax = dem_dt_ > 0.0 && dem_mass_.size() == ns;
-  const bool transfer = relax;
   const bool has_other = other_force_.size() == 3 * ns;
-  transfer_.assign(transfer ? 3 * ns : 0, 0.0);
+  transfer_.assign(relax ? 3 * ns : 0, 0.0);
 #pragma omp parallel for schedule(static) if (np > 4096)
   for (std::size_t s = 0; s < ns; ++s) {
     double K = 0.0;
@@ -576,7 +575,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     const double factor = (M > 0.0 && std::isfinite(M)) ? relaxation_factor(K * dem_dt_ / M) : 1.0;
     sphere_relaxation_[s] = factor;
     sphere_drag_[s] = factor * K;
-    if (transfer && K > 0.0 && factor < 1.0) {
+    if (relax && K > 0.0 && factor < 1.0) {
       // The forces besides the drag: the DEM's (F_other) and the liquid's pressure force of pass (1).
       double f[3] = {0, 0, 0};
       for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q)
@@ -599,7 +598,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       const double g = pair_gamma_[k] = g_raw * sphere_relaxation_[s];
       beta += g;
       double* fk = &pair_force_[3 * k];
-      if (transfer) {  // explicit also with the implicit drag: it does not depend on the velocities
+      if (relax) {  // explicit also with the implicit drag: it does not depend on the velocities
         for (int a = 0; a < 3; ++a) {
           const double ak = g_raw * transfer_[3 * s + a];
           sum_a[a] += ak;
