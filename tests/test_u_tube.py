@@ -5,10 +5,10 @@ in a simple cubic block of Phi = 0.52, 15 s). With the Kozeny-Carman drag law th
 k_KC = 2.2e-3 m^2 gives K = g k / nu = 2.15 m/s, and the tube is a damped manometer (eq 27 is its overdamped
 limit, analysis/u_tube.py): damping gamma = g L / (K L_col) = 0.6 1/s against omega0 = 0.52 1/s, so Delta H
 swings once through zero and is nearly gone within one period. Measured: |Delta H| falls from 10.0 m to
-1.69 m in the first half period (7.5 s; zero crossing at 5.1 s); without the block from 10.0 to 7.6 m in
+2.22 m in the first half period (7.5 s; zero crossing at 4.9 s); without the block from 10.0 to 7.6 m in
 6.25 s (period 12.0 s). Read as a damped oscillator (gamma = 2 sigma, sigma the decay of the extrema,
 omega = pi / half period, omega0^2 = omega^2 + sigma^2), less the tube's own damping (the control's), the
-block gives K = 3.3 m/s: k = 0.64 k_KC at dx = 4 R, twice as coarse as the bed tests' range
+block gives K = 3.4 m/s = 1.6 K_KC: k = 0.62 k_KC at dx = 4 R, twice as coarse as the bed tests' range
 (tests/test_permeability.py: within 20 % of k_KC at dx = R to 2R). With the paper's eq 19 and the earlier
 C = 150 m^2 the tube decayed monotonically instead, because that drag was ~5x Kozeny-Carman's.
 """
@@ -46,16 +46,16 @@ def test_the_block_damps_the_u_tube_to_near_critical(runs):
     # About half of the block's volume is liquid particles (paper: 47.64 %; the 2 x 2 x 2 dither of
     # build.py keeps 4 of 8 lattice points per pore-filled group).
     assert 0.45 < block["liquid_fraction_in_block"] < 0.55, block["liquid_fraction_in_block"]
-    # One swing through zero, 5 % of Delta H0 or more past it, then nearly gone: the first extremum after
-    # the start is below 30 % of Delta H0 (measured 17 %) where the control's is above 60 % (76 %).
+    # One swing through zero, then nearly gone: the first extremum after the start is below 30 % of
+    # Delta H0 (measured 22 %) where the control's is above 60 % (76 %).
     assert len(block["envelope_peaks"]) >= 2 and len(control["envelope_peaks"]) >= 2, (block, control)
     assert block["envelope_peaks"][1] < 0.3 * block["delta_h0"], block["envelope_peaks"]
     assert control["envelope_peaks"][1] > 0.6 * control["delta_h0"], control["envelope_peaks"]
-    # The block's damping is at least 3x the tube's own (measured 0.475 against 0.064 1/s in sigma).
+    # The block's damping is at least 3x the tube's own (measured 0.201 against 0.044 1/s in sigma).
     sigma_b, omega_b = damping(block)
     sigma_c, _ = damping(control)
     assert sigma_b > 3 * sigma_c, (sigma_b, sigma_c)
-    # The block's Darcy K from the damped oscillator, against Kozeny-Carman's: measured 1.55 x at dx = 4 R.
+    # The block's Darcy K from the damped oscillator, against Kozeny-Carman's: measured 1.6 x at dx = 4 R.
     # Bounds 0.5-2.5: a drag of the paper's eq 19 (5x or 1e-4x KC depending on its C) falls outside.
     geo = block
     phi, R, L = geo["solid_fraction"], geo["sphere_radius"], geo["block_length"]
@@ -72,7 +72,7 @@ def test_without_the_block_the_tube_oscillates_and_drains_faster(runs):
     # ~ 12 s for the ~75 m liquid column) with only the tube's own losses: eq 27 does not apply.
     assert control["regime"] == "oscillating", control
     assert 9.0 < control["period"] < 16.0, control["period"]
-    # And its first half-drain is clearly faster (measured 2.25 s against 3.0 s).
+    # And its first half-drain is faster (measured 2.25 s against 2.75 s).
     assert control["t_half"] < 0.85 * block["t_half"], (control["t_half"], block["t_half"])
 
 
