@@ -50,7 +50,9 @@ def test_drag_coefficient_is_the_force_per_unit_relative_velocity(tmp_path):
     liq.sim.refresh_rates()
     f_minus = np.asarray(liq.coupling.sphere_forces)[0]
     k = np.asarray(liq.coupling.sphere_drag_coefficients)[0]
-    assert k > 0 and k == k_plus  # K does not depend on the sphere's velocity
+    # K does not depend on the sphere's velocity: equal to the last bits, which the liquid's density sum on two
+    # OpenMP threads (dynamic schedule) may change between two evaluations (measured: 2 ulp).
+    assert k > 0 and k == pytest.approx(k_plus, rel=1e-14)
     np.testing.assert_allclose(0.5 * (f_plus - f_minus), -k * v, rtol=1e-12, atol=1e-14 * k)
 
 
