@@ -133,16 +133,16 @@ def settling_error(k_visc: float, c_kc: float) -> dict:
 def bed_ratio(k_visc: float, c_kc: float) -> dict:
     from sphdem.analysis import permeability
     r = permeability.measure(BED["phi"], BED["radius"], BED["spacing_over_radius"], BED["lattice"],
-                             viscous_multiplier=k_visc, overrides={"coupling.kozeny_carman_multiplier": c_kc,
-                                                                   "coupling.drag_law": "kozeny_carman"})
+                             viscous_multiplier=k_visc, kozeny_carman_multiplier=c_kc,
+                             overrides={"coupling.drag_law": "kozeny_carman"})
     return {key: r[key] for key in ("k_over_kc", "phi_i_mean", "steady", "dx_over_r", "wall_s")}
 
 
 def calibrate_joint(max_rounds: int = 6, k_visc: float = 1.0, c_kc: float = 1.0) -> dict:
-    """Alternating updates: the settling speed goes as 1 / (drag), so k_visc <- k_visc (1 + e) with e the
-    relative speed error, the KC term's part of the lone sphere's drag held; the bed's permeability goes as
-    1 / (c_KC x KC share + Stokes share), so c_KC <- c_KC (k / k_KC). Both secant-corrected from the second
-    round on."""
+    """Alternating updates: the settling speed goes as 1 / (drag) and about half of the lone sphere's drag is
+    the Stokes term, so k_visc <- k_visc (1 + 2 e) with e the relative speed error, then a secant on k_visc
+    from the second round on; the bed's permeability goes as 1 / (c_KC x KC share + Stokes share), so
+    c_KC <- c_KC (k / k_KC) every round."""
     history = []
     for _ in range(max_rounds):
         settle = settling_error(k_visc, c_kc)

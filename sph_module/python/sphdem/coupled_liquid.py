@@ -25,7 +25,7 @@ import time as wallclock
 
 import numpy as np
 
-from sphdem import checkpoint
+from sphdem import _core, checkpoint
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
@@ -97,7 +97,6 @@ class CoupledLiquid:
     def coupling_stats(self) -> dict:
         """The coupling's state in the bed at the last evaluation, per sphere within reach and per liquid
         particle (recorded by the mixer, sphdem/mixer/fluid_side.py)."""
-        from sphdem import _core
         phi_s = np.asarray(self.coupling.sphere_solid_fraction)
         factor = np.asarray(self.coupling.sphere_relaxation)
         drag = np.asarray(self.coupling.sphere_drag_coefficients)

@@ -26,7 +26,7 @@
 //  DEM relaxation   with the DEM masses M_s and step dt given, every pair rate of sphere s is multiplied
 //                   by phi(K_s dt / M_s) (darcy.hpp), K_s = sum_i m_i gamma_is, and the sphere also gets
 //                   -(1 - phi)(F_other + F_p): F_p its eq 6 pressure force, F_other the DEM's other forces
-//                   on it (weight, contacts; an estimate the backend hands over). The DEM's explicit step
+//                   on it that the backend hands over (CoupledLiquid: the weight). The DEM's explicit step
 //                   v' = v + dt (F_other + F)/M is then the exact solution of
 //                   M dv/dt = F_other + F_p + K (u - v) over dt for constant forces and u, at any K dt / M:
 //                   no overshoot, and the right slip (F_other + F_p) / K in steady state. The liquid books
@@ -110,8 +110,9 @@ class SphDemCoupling : public ExternalTerm {
                    const double* mass = nullptr);
   // The DEM step [s] over which the DEM integrates the drag (0: no relaxation factor, the drag as is).
   void set_dem_time_step(double dt);
-  // The DEM's other forces on each sphere this step [N], 3 per sphere, for the relaxation (an estimate:
-  // the backend reconstructs them from the DEM's last step). nullptr: zero. Call after set_spheres().
+  // The DEM's other forces on each sphere this step [N], 3 per sphere, for the relaxation (CoupledLiquid
+  // hands the weight; sphdem/coupled_liquid.py says why not the contacts). nullptr: zero. Call after
+  // set_spheres().
   void set_sphere_other_forces(const double* force, std::size_t count);
   double dem_time_step() const { return dem_dt_; }
   void set_domain(const Domain& domain);
@@ -164,7 +165,7 @@ class SphDemCoupling : public ExternalTerm {
   std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_, sphere_relaxation_;
   std::vector<double> other_force_;   // F_other, 3 per sphere (empty: zero)
   std::vector<double> sphere_phi_;    // Phi_s of the default drag law
-  std::vector<double> transfer_;      // (1 - phi) F_other / K [m/s^2 per 1/s], 3 per sphere
+  std::vector<double> transfer_;      // (1 - phi)(F_p + F_other) / K [m/s^2 per 1/s], 3 per sphere
   double dem_dt_ = 0.0;
 
   // Linked cells over the spheres; non-periodic axes span the spheres' bounding box.

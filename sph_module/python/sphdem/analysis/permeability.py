@@ -121,7 +121,8 @@ def neighbour_skin(scene: dict) -> float:
 
 def scene_for(phi: float, radius: float, dx: float, lattice: str = "bcc", *, kinematic_viscosity: float = 0.01,
               g: float = 0.0, sound_speed: float = 1.0, smoothing_length_factor: float = 1.3,
-              viscous_multiplier="calibrated", darcy_constant="calibrated", overrides: dict | None = None) -> dict:
+              viscous_multiplier="calibrated", kozeny_carman_multiplier="calibrated", darcy_constant="calibrated",
+              overrides: dict | None = None) -> dict:
     """The validated scene of one bed (a fully periodic cube; dx is the requested spacing, adjusted by
     box()). The second BCC sub-lattice (sphere centres at the cell corners) is written one cell wider
     than the box, so that the liquid lattice near the upper faces sees its periodic images when
@@ -140,7 +141,8 @@ def scene_for(phi: float, radius: float, dx: float, lattice: str = "bcc", *, kin
            "domain": {"lo": [0.0] * 3, "hi": [L] * 3, "periodic": [True, True, True]},
            "gravity": [g, 0.0, 0.0],
            "solids": {"fixed": True, "lattices": lattices},
-           "coupling": {"viscous_multiplier": viscous_multiplier, "darcy_constant": darcy_constant},
+           "coupling": {"viscous_multiplier": viscous_multiplier, "kozeny_carman_multiplier": kozeny_carman_multiplier,
+                        "darcy_constant": darcy_constant},
            "time": {"end": 1.0}}
     for dotted, value in (overrides or {}).items():
         scene_mod.set_dotted(raw, dotted, value)
@@ -212,7 +214,8 @@ def _steady(blocks: list[float], tolerance: float) -> bool:
 def measure(phi: float, radius: float = 0.5, spacing_over_radius: float = 1.0, lattice: str = "bcc", *,
             kinematic_viscosity: float = 0.01, g: float | None = None, sound_speed: float | None = None,
             mach: float = 0.005, compressibility: float = 0.005, smoothing_length_factor: float = 1.3,
-            viscous_multiplier="calibrated", darcy_constant="calibrated", tolerance: float = 0.01,
+            viscous_multiplier="calibrated", kozeny_carman_multiplier="calibrated", darcy_constant="calibrated",
+            tolerance: float = 0.01,
             transient_h: float = 3.0, min_blocks: int = 3, max_shift_h: float = 30.0, chunk: int = 10,
             max_wall_s: float = 60.0, overrides: dict | None = None) -> dict:
     """Permeability of one fixed bed of spheres of `radius` [m] at solid fraction `phi`, liquid spacing
@@ -223,7 +226,8 @@ def measure(phi: float, radius: float = 0.5, spacing_over_radius: float = 1.0, l
     t0 = wallclock.perf_counter()
     dx_requested = spacing_over_radius * radius
     kw = dict(kinematic_viscosity=kinematic_viscosity, smoothing_length_factor=smoothing_length_factor,
-              viscous_multiplier=viscous_multiplier, darcy_constant=darcy_constant, overrides=overrides)
+              viscous_multiplier=viscous_multiplier, kozeny_carman_multiplier=kozeny_carman_multiplier,
+              darcy_constant=darcy_constant, overrides=overrides)
     a = lattice_constant(phi, radius, lattice)
 
     # The built bed's drag rate sets the drive (the drag rates do not depend on c0 or g).
@@ -300,9 +304,13 @@ def measure(phi: float, radius: float = 0.5, spacing_over_radius: float = 1.0, l
         "liquid_particles": int(fluid.sum()), "spheres": int(coupling.sphere_count),
         "liquid_fraction_of_particles": float(fluid.sum() * dx ** 3 / L ** 3), "liquid_fraction": 1 - phi,
         "kinematic_viscosity": kinematic_viscosity, "g": g, "sound_speed": sound_speed,
-        "viscous_multiplier": values["viscous_multiplier"], "darcy_constant": values["darcy_constant"],
-        "coupling_source": values["darcy_constant_source"],
-        "darcy_lambda_at_phi": 1 + values["darcy_constant"] * phi ** 2 / ((1 - phi) ** 3 * radius ** 2),
+        "drag_law": values["drag_law"], "viscous_multiplier": values["viscous_multiplier"],
+        "kozeny_carman_multiplier": values["kozeny_carman_multiplier"], "darcy_constant": values["darcy_constant"],
+        "coupling_source": values["viscous_multiplier_source"],
+        # eq 19's lambda at the bed's Phi, or the default law's equivalent (its drag over its Stokes term)
+        "lambda_at_phi": (_core.darcy_lambda(phi, values["darcy_constant"], radius) if values["drag_law"] == "paper" else
+                          _core.drag_correction(phi, values["viscous_multiplier"], values["kozeny_carman_multiplier"])
+                          / _core.drag_correction(phi, values["viscous_multiplier"], 0.0)),
         "steady": steady, "stop": reason, "blocks": len(blocks), "blocks_used": len(used),
         "block_means": [float(b) for b in blocks],
         "standard_error": error, "steps": int(sim.step_count), "time": float(sim.time),
@@ -388,7 +396,10 @@ def main(argv=None) -> int:
     ap.add_argument("--radius", type=float, nargs="+", default=[0.5], help="sphere radius [m]")
     ap.add_argument("--lattice", choices=sorted(SPHERES_PER_CELL), nargs="+", default=["bcc"])
     ap.add_argument("--viscous-multiplier", type=_number_or_calibrated, default="calibrated")
-    ap.add_argument("--darcy-constant", type=_number_or_calibrated, default="calibrated", help="C of eq 19 [m^2]")
+    ap.add_argument("--kozeny-carman-multiplier", type=_number_or_calibrated, default="calibrated",
+                    help="c_KC of the default drag law")
+    ap.add_argument("--darcy-constant", type=_number_or_calibrated, default="calibrated",
+                    help="C of eq 19 [m^2] (with --set coupling.drag_law=\"paper\")")
     ap.add_argument("--nu", type=float, default=0.01, help="kinematic viscosity [m^2/s]")
     ap.add_argument("--mach", type=float, default=0.005, help="<u_x> / c0")
     ap.add_argument("--compressibility", type=float, default=0.005, help="g a / c0^2")
@@ -407,7 +418,8 @@ def main(argv=None) -> int:
         except json.JSONDecodeError:
             overrides[key] = value
     common = dict(kinematic_viscosity=args.nu, mach=args.mach, compressibility=args.compressibility,
-                  viscous_multiplier=args.viscous_multiplier, darcy_constant=args.darcy_constant,
+                  viscous_multiplier=args.viscous_multiplier,
+                  kozeny_carman_multiplier=args.kozeny_carman_multiplier, darcy_constant=args.darcy_constant,
                   tolerance=args.tolerance, max_wall_s=args.max_wall, overrides=overrides)
     points = [dict(phi=phi, radius=radius, spacing_over_radius=ratio, lattice=lattice, **common)
               for lattice in args.lattice for radius in args.radius for ratio in args.dx_over_r for phi in args.phi]
