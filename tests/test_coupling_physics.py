@@ -8,7 +8,6 @@ liquid's drift with Simulation.begin_step() / end_step(), so that a DEM backend'
     sim.end_step(); V += dt/2 F_new/M
 """
 import math
-import os
 
 import numpy as np
 import pytest
@@ -59,8 +58,9 @@ def coupled_step(sim, coupling, X, U, R, M):
 
 
 # --------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("model", ["point", "finite_volume"])
 @pytest.mark.parametrize("case", ["replaces_a_particle", "overlaps_the_liquid"])
-def test_neutral_sphere_at_rest_stays_at_rest(case):
+def test_neutral_sphere_at_rest_stays_at_rest(case, model):
     # Fully periodic block, no gravity, masses 1 % above the lattice value so the liquid carries a
     # uniform pressure (~0.07 B) whose pair forces must cancel. The sphere sits at a point of full cubic
     # symmetry of the lattice: at a node in place of the particle it replaces (same liquid mass and
@@ -69,7 +69,9 @@ def test_neutral_sphere_at_rest_stays_at_rest(case):
     # symmetrically). No vector is invariant under the cubic group, so the net force is zero up to
     # summation round-off: |F| <= 1e-12 of P_s pi R^2, the force P_s exerts on one hemisphere's
     # projected area (measured ~1e-14). Over 50 steps the sphere's velocity stays at round-off:
-    # below 1e-12 of t P_s pi R^2 / M, the speed that one unbalanced hemisphere would give it.
+    # below 1e-12 of t P_s pi R^2 / M, the speed that one unbalanced hemisphere would give it. Both sphere
+    # models (the finite-volume sphere changes the density around it even in place of a particle, so the
+    # liquid flows there too, symmetrically).
     dx = 0.01
     scene, particles, cfg = periodic_block(dx)
     x, m = particles["position"], particles["mass"][0]
@@ -83,7 +85,9 @@ def test_neutral_sphere_at_rest_stays_at_rest(case):
     V = 1.01 * m / RHO0  # the volume of one liquid particle at this density
     R = np.array([(3 * V / (4 * math.pi)) ** (1 / 3)])
     M = np.array([RHO0 * V])  # liquid density: neutrally buoyant (irrelevant here without gravity)
-    coupling = _core.SphDemCoupling(_core.CouplingParameters.from_fluid(cfg.fluid), cfg.domain)
+    params = _core.CouplingParameters.from_fluid(cfg.fluid)
+    params.sphere_model = getattr(_core.SphereModel, model)
+    coupling = _core.SphDemCoupling(params, cfg.domain)
     X, U = centre[None, :].copy(), np.zeros((1, 3))
     coupling.set_spheres(X, U, R)
     attach(sim, coupling)
@@ -99,9 +103,9 @@ def test_neutral_sphere_at_rest_stays_at_rest(case):
     assert np.abs(U).max() < 1e-12 * v_ref
     assert np.abs(X - centre).max() < 1e-12 * dx
     liquid_speed = sim.diagnostics()["max_speed"]
-    if case == "replaces_a_particle":
+    if case == "replaces_a_particle" and model == "point":
         assert liquid_speed < 1e-10  # nothing disturbed the liquid
-    else:
+    elif model == "point":
         assert liquid_speed > 1e-2   # the liquid did flow (pushed out by eq 15), the sphere did not
 
 
@@ -125,6 +129,7 @@ def sphere_in_hydrostatic_column(radius_over_dx=None):
     else:
         R = radius_over_dx * dx
     params = _core.CouplingParameters.from_fluid(cfg.fluid)
+    params.sphere_model = _core.SphereModel.point  # eq 15 as printed: the premise of the t = 0 check below
     params.viscous_multiplier = 3.08  # the paper's
     coupling = _core.SphDemCoupling(params, cfg.domain)
     coupling.set_spheres(X, np.zeros((1, 3)), np.array([R]))
@@ -163,24 +168,8 @@ def test_pressure_force_on_a_sphere_in_a_hydrostatic_column_is_its_buoyancy():
     assert abs(a_z / expected - 1.0) < 0.02
 
 
-@pytest.mark.full
-@pytest.mark.skipif(not os.environ.get("SPHDEM_FULL"), reason="full validation: SPHDEM_FULL=1")
-def test_buoyancy_after_the_liquid_has_made_room():
-    # A sphere of R = dx (4.2 particle volumes) in place of ONE particle, held fixed: at t = 0 eq 15
-    # over-compresses the liquid around it (force 1.59 x buoyancy); the liquid moves out and the tank's
-    # start-up sloshing decays (viscous time ~0.8 s of the slowest mode). Averaged over t = 0.4-0.6 s the
-    # force is 0.927 x rho0 g V (std 0.03 %; 0.951 for the R = 0.62 dx sphere of the test above): the
-    # sphere's effective displaced volume in the eq 15 model is a few % below V at R ~ dx. Tolerance
-    # 10 %. 3700 steps of 7000 particles: ~15 s on an idle 2-core machine.
-    sim, coupling, V, _ = sphere_in_hydrostatic_column(radius_over_dx=1.0)
-    history = []
-    while sim.time < 0.6:
-        sim.step()
-        if sim.time > 0.4:
-            history.append(coupling.sphere_forces[0, 2] / (RHO0 * G * V))
-    ratio = float(np.mean(history))
-    assert abs(ratio - 1.0) < 0.10, f"relaxed F_z / (rho0 g V) = {ratio:.4f}"
-    assert np.std(history) < 0.01
+# The relaxed buoyancy of held and free spheres of 0.5-2 dx, with the default finite-volume sphere, is
+# tested in test_buoyancy.py (2 %); the point sphere of eq 15 as printed gets 0.79 of it at R = dx.
 
 
 # --------------------------------------------------------------------------------------------------

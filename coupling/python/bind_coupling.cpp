@@ -9,6 +9,7 @@
 
 #include "sphdem/coupling/darcy.hpp"
 #include "sphdem/coupling/sph_dem_coupling.hpp"
+#include "sphdem/coupling/sphere_volume_kernel.hpp"
 #include "sphdem/errors.hpp"
 #include "sphdem/external_term.hpp"
 #include "sphdem/simulation.hpp"
@@ -59,6 +60,19 @@ void bind_coupling(py::module_& m) {
   py::enum_<DragLaw>(m, "DragLaw", "liquid-sphere drag law of the coupling")
       .value("kozeny_carman", DragLaw::kozeny_carman)
       .value("paper", DragLaw::paper);
+  m.def(
+      "sphere_volume_kernel",
+      [](double r, double radius, double h) {
+        double B, dB, mm, dm;
+        SphereVolumeKernel::exact(r, radius, h, B, dB, mm, dm);
+        return py::make_tuple(B, dB, mm, dm);
+      },
+      py::arg("r"), py::arg("radius"), py::arg("smoothing_length"),
+      "(B, dB/dr [1/m], m [m], dm/dr) of the cubic spline convolved with a ball of this radius at distance r "
+      "> 0 [m] from its centre (sphere_volume_kernel.hpp)");
+  py::enum_<SphereModel>(m, "SphereModel", "how a sphere enters the liquid's kernel sums (sphere_volume_kernel.hpp)")
+      .value("finite_volume", SphereModel::finite_volume)
+      .value("point", SphereModel::point);
   m.def("liquid_equivalent_mass", &liquid_equivalent_mass, py::arg("liquid_rest_density"), py::arg("radius"),
         "eq 15 mass of a sphere: rho_l0 (4/3) pi R^3 [kg]");
 
@@ -76,6 +90,7 @@ void bind_coupling(py::module_& m) {
       .def_readwrite("kinematic_viscosity", &CouplingParameters::kinematic_viscosity, "nu [m^2/s]")
       .def_readwrite("smoothing_length", &CouplingParameters::smoothing_length, "h [m]")
       .def_readwrite("drag_law", &CouplingParameters::drag_law, "DragLaw (default kozeny_carman)")
+      .def_readwrite("sphere_model", &CouplingParameters::sphere_model, "SphereModel (default finite_volume)")
       .def_readwrite("darcy_constant", &CouplingParameters::darcy_constant, "C [m^2] of eq 19 (paper law)")
       .def_readwrite("viscous_multiplier", &CouplingParameters::viscous_multiplier, "k_visc [-]")
       .def_readwrite("kozeny_carman_multiplier", &CouplingParameters::kozeny_carman_multiplier,
@@ -130,13 +145,18 @@ void bind_coupling(py::module_& m) {
       .def_property_readonly("parameters", &SphDemCoupling::parameters)
       .def_property_readonly("sphere_count", &SphDemCoupling::sphere_count)
       .def_property_readonly("pair_count", &SphDemCoupling::pair_count,
-                             "liquid-sphere pairs within 2h at the last evaluation")
+                             "liquid-sphere pairs within reach (2h; R + 2h for finite_volume) at the last evaluation")
       .def_property_readonly("sphere_forces", [](const SphDemCoupling& c) { return copy_rows(c.sphere_forces(), 3); },
                              "force of the liquid on each sphere [N], (n,3) copy")
       .def_property_readonly("solid_fraction", [](const SphDemCoupling& c) { return copy_rows(c.solid_fraction(), 1); },
                              "Phi of eq 20 per particle [-], (N,) copy; 0 away from spheres")
       .def_property_readonly("sphere_pressure", [](const SphDemCoupling& c) { return copy_rows(c.sphere_pressure(), 1); },
-                             "P_s, Shepard average of the liquid neighbours [Pa], (n,) copy")
+                             "P_s [Pa], (n,) copy: the liquid's pressure at the sphere centre (finite_volume: "
+                             "linear fit to the liquid neighbours; point: their Shepard average)")
+      .def_property_readonly("sphere_pressure_gradient",
+                             [](const SphDemCoupling& c) { return copy_rows(c.sphere_pressure_gradient(), 3); },
+                             "G_s [Pa/m], (n,3) copy: the liquid's pressure gradient at the sphere "
+                             "(finite_volume; 0 for point)")
       .def_property_readonly("sphere_density", [](const SphDemCoupling& c) { return copy_rows(c.sphere_density(), 1); },
                              "rho_s = inverse Tait of P_s [kg/m^3], (n,) copy")
       .def_property_readonly("explicit_drag_limit", &SphDemCoupling::explicit_drag_limit,

@@ -5,6 +5,7 @@
 #include <limits>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <omp.h>
 
 #include "sphdem/coupling/darcy.hpp"
@@ -62,6 +63,7 @@ SphDemCoupling::SphDemCoupling(const CouplingParameters& parameters, const Domai
       support2_(4.0 * parameters.smoothing_length * parameters.smoothing_length),
       stable_dt_(std::numeric_limits<double>::infinity()) {
   eos_.clamp_negative = params_.clamp_negative_pressure;
+  max_reach_ = kernel_.support_radius();
   set_domain(domain);
 }
 
@@ -87,17 +89,23 @@ void SphDemCoupling::set_dem_time_step(double dt) {
   dem_dt_ = dt;
 }
 
-void SphDemCoupling::set_domain(const Domain& domain) {
-  const double support = kernel_.support_radius();
+namespace {
+// A periodic axis must hold two pair reaches, so a liquid-sphere pair has one image within reach.
+void check_periodic_lengths(const Domain& domain, double reach, const char* what) {
   for (int a = 0; a < 3; ++a) {
     if (!domain.periodic[a]) continue;
-    if (!(domain.length(a) >= 2.0 * support)) {
+    if (!(domain.length(a) >= 2.0 * reach)) {
       std::ostringstream os;
-      os << "periodic axis " << a << " must be at least 4h = " << 2.0 * support
+      os << "periodic axis " << a << " must be at least 2 x " << what << " = " << 2.0 * reach
          << " m long for the liquid-sphere minimum image";
       throw_parameter("domain length", domain.length(a), os.str());
     }
   }
+}
+}  // namespace
+
+void SphDemCoupling::set_domain(const Domain& domain) {
+  check_periodic_lengths(domain, max_reach_, max_reach_ > kernel_.support_radius() ? "(R_max + 2h)" : "2h");
   domain_ = domain;
   for (std::size_t s = 0; s < radius_.size(); ++s) domain_.wrap(&position_[3 * s]);
   build_grid();
@@ -126,12 +134,14 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   other_force_.clear();  // belongs to the previous spheres
   position_.assign(position, position + 3 * count);
   velocity_.assign(velocity, velocity + 3 * count);
+  // The radii rarely change between steps: the kernels are looked up again only when they do.
+  const bool same_radii = radius_.size() == count && kernel_of_.size() == count &&
+                          std::equal(radius_.begin(), radius_.end(), radius);
   radius_.assign(radius, radius + count);
-  mass_.resize(count);
-  for (std::size_t s = 0; s < count; ++s) {
-    mass_[s] = liquid_equivalent_mass(params_.liquid_rest_density, radius_[s]);
-    domain_.wrap(&position_[3 * s]);
-  }
+  rho_eq_.assign(count, params_.liquid_rest_density);
+  sphere_gradient_.assign(3 * count, 0.0);
+  for (std::size_t s = 0; s < count; ++s) domain_.wrap(&position_[3 * s]);
+  if (!same_radii) assign_volume_kernels();
   force_.assign(3 * count, 0.0);
   sphere_pressure_.assign(count, 0.0);
   sphere_drag_.assign(count, 0.0);
@@ -139,6 +149,36 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   sphere_density_.assign(count, params_.liquid_rest_density);
   pairs_valid_ = false;  // cached pairs belong to the previous sphere positions
   build_grid();
+}
+
+// finite_volume: each sphere's tabulated kernel, one per distinct radius (keys equal to a relative 1e-4
+// share a table, built at the first radius seen: at most 3e-4 in volume), kept across calls because the
+// radii rarely change; the pair reach grows to R_max + 2h. point: reach 2h, no tables.
+void SphDemCoupling::assign_volume_kernels() {
+  const double h = params_.smoothing_length;
+  max_reach_ = 2.0 * h;
+  kernel_of_.assign(radius_.size(), -1);
+  if (params_.sphere_model != SphereModel::finite_volume) {
+    support2_ = max_reach_ * max_reach_;
+    return;
+  }
+  const double log_step = std::log1p(1e-4);
+  for (std::size_t s = 0; s < radius_.size(); ++s) {
+    if (s > 0 && radius_[s] == radius_[s - 1]) {  // the common case: one or a few sizes
+      kernel_of_[s] = kernel_of_[s - 1];
+      continue;
+    }
+    const auto key = std::llround(std::log(radius_[s]) / log_step);
+    auto it = volume_kernel_index_.find(key);
+    if (it == volume_kernel_index_.end()) {
+      it = volume_kernel_index_.emplace(key, std::int32_t(volume_kernels_.size())).first;
+      volume_kernels_.emplace_back(radius_[s], h, 1024);
+    }
+    kernel_of_[s] = it->second;
+    max_reach_ = std::max(max_reach_, volume_kernels_[it->second].support());
+  }
+  support2_ = max_reach_ * max_reach_;
+  check_periodic_lengths(domain_, max_reach_, "(R_max + 2h)");
 }
 
 namespace {
@@ -159,7 +199,7 @@ void SphDemCoupling::build_grid() {
   sorted_position_.clear();
   for (int a = 0; a < 3; ++a) cells_[a] = 0;
   if (ns == 0) return;
-  const double support = kernel_.support_radius();
+  const double support = max_reach_;
   double lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = std::numeric_limits<double>::infinity();
@@ -347,6 +387,8 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
   pair_sphere_.clear();
   pair_w_.clear();
   pair_f_.clear();
+  pair_ma_.clear();
+  pair_mb_.clear();
   const std::size_t ns = radius_.size();
   sphere_start_.assign(ns + 1, 0);
   sphere_pair_.clear();
@@ -357,6 +399,7 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
   const std::size_t n = p.count;
   const double* x = p.position.data();
   const bool any_periodic = domain_.periodic[0] || domain_.periodic[1] || domain_.periodic[2];
+  const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
   thread_.resize(std::max(1, omp_get_max_threads()));
   for (auto& t : thread_) {
     t.liquid_count.clear();
@@ -364,6 +407,8 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
     t.sphere.clear();
     t.w.clear();
     t.f.clear();
+    t.ma.clear();
+    t.mb.clear();
   }
   std::vector<std::size_t> touched_base, pair_base;
 #pragma omp parallel if (n > 2048)
@@ -386,11 +431,23 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
           }
           const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
           if (r2 >= support2_) continue;
+          const std::int32_t s = cell_sphere_[slot];
           const double r = std::sqrt(r2);
-          buf.sphere.push_back(cell_sphere_[slot]);
-          buf.w.push_back(kernel_.value(r));
-          // (dW/dr)/r -> -3 A/h^2 as r -> 0; it multiplies x_is = 0 there, any finite value will do.
-          buf.f.push_back(r > 0.0 ? kernel_.derivative_over_r(r) : -3.0 * kernel_.grad_norm * kernel_.inv_h);
+          if (finite_volume) {
+            const SphereVolumeKernel& kernel = volume_kernels_[kernel_of_[s]];
+            if (!(r < kernel.support())) continue;
+            const SphereVolumeKernel::Values v = kernel.at(r);
+            buf.w.push_back(v.fraction);
+            buf.f.push_back(v.gradient_over_r);
+            buf.ma.push_back(v.moment_a);
+            buf.mb.push_back(v.moment_b);
+          } else {
+            const double Rs = radius_[s], V = (4.0 / 3.0) * M_PI * Rs * Rs * Rs;
+            buf.w.push_back(V * kernel_.value(r));
+            // (dW/dr)/r -> -3 A/h^2 as r -> 0; it multiplies x_is = 0 there, any finite value will do.
+            buf.f.push_back(V * (r > 0.0 ? kernel_.derivative_over_r(r) : -3.0 * kernel_.grad_norm * kernel_.inv_h));
+          }
+          buf.sphere.push_back(s);
           ++found;
         }
       });
@@ -415,6 +472,8 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
       pair_sphere_.resize(pair_base[nt]);
       pair_w_.resize(pair_base[nt]);
       pair_f_.resize(pair_base[nt]);
+      pair_ma_.resize(finite_volume ? pair_base[nt] : 0);
+      pair_mb_.resize(finite_volume ? pair_base[nt] : 0);
     }
     std::size_t k = pair_base[tid];
     for (std::size_t j = 0; j < buf.liquid.size(); ++j) {
@@ -426,6 +485,10 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
     std::copy(buf.sphere.begin(), buf.sphere.end(), pair_sphere_.begin() + pair_base[tid]);
     std::copy(buf.w.begin(), buf.w.end(), pair_w_.begin() + pair_base[tid]);
     std::copy(buf.f.begin(), buf.f.end(), pair_f_.begin() + pair_base[tid]);
+    if (finite_volume) {
+      std::copy(buf.ma.begin(), buf.ma.end(), pair_ma_.begin() + pair_base[tid]);
+      std::copy(buf.mb.begin(), buf.mb.end(), pair_mb_.begin() + pair_base[tid]);
+    }
   }
 
   const std::size_t np = pair_sphere_.size();
@@ -436,18 +499,119 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
   for (std::size_t k = 0; k < np; ++k) sphere_pair_[cursor[pair_sphere_[k]]++] = std::int64_t(k);
 }
 
+double SphDemCoupling::liquid_density_at(double pressure) const {
+  if (params_.clamp_negative_pressure) pressure = std::max(pressure, 0.0);
+  // Liquid pressures are >= -B (Tait), so is their average: the base stays > 0; guard round-off.
+  return params_.liquid_rest_density * std::pow(std::max(pressure / eos_.stiffness() + 1.0, 1e-12), 1.0 / eos_.gamma);
+}
+
+// P_s and, for finite_volume, G_s: the liquid's pressure continued into the sphere. point: the Shepard
+// average sum_i P_i W_is / sum_i W_is (G_s = 0). finite_volume: the linear fit P_i ~ P_s + G_s . d_is,
+// least squares weighted by (m_i / rho_i) B_is, exact for a hydrostatic (linear) field whatever the
+// particle arrangement, one-sided liquid included; where the fit is singular (a few neighbours in a
+// plane) the Shepard average with G_s = 0. rho_s = inverse Tait of P_s.
+void SphDemCoupling::fit_sphere_pressures(const ParticleArrays& p) {
+  const std::size_t ns = radius_.size();
+  const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
+  const double* x = p.position.data();
+#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    double sum_w = 0.0, sum_pw = 0.0;
+    Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+    const double scale = finite_volume ? 1.0 / volume_kernels_[kernel_of_[s]].support() : 0.0;
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      const std::size_t i = pair_liquid_[k];
+      const double P = p.pressure[i];
+      sum_w += pair_w_[k];
+      sum_pw += pair_w_[k] * P;
+      if (!finite_volume) continue;
+      const double w = p.mass[i] / p.density[i] * pair_w_[k];
+      Eigen::Vector4d e;
+      e[0] = 1.0;
+      for (int a = 0; a < 3; ++a) e[a + 1] = domain_.separation(a, x[3 * i + a] - position_[3 * s + a]) * scale;
+      normal.noalias() += w * e * e.transpose();
+      rhs += (w * P) * e;
+    }
+    double ps = sum_w > 0.0 ? sum_pw / sum_w : 0.0;
+    double g[3] = {0, 0, 0};
+    if (finite_volume && normal(0, 0) > 0.0) {
+      const Eigen::LDLT<Eigen::Matrix4d> ldlt(normal);
+      const Eigen::Vector4d D = ldlt.vectorD();
+      if (ldlt.info() == Eigen::Success && D.minCoeff() > 1e-8 * D.maxCoeff()) {
+        const Eigen::Vector4d c = ldlt.solve(rhs);
+        ps = c[0];
+        for (int a = 0; a < 3; ++a) g[a] = c[a + 1] * scale;
+      }
+    }
+    if (params_.clamp_negative_pressure) ps = std::max(ps, 0.0);
+    sphere_pressure_[s] = ps;
+    sphere_density_[s] = sum_w > 0.0 ? liquid_density_at(ps) : params_.liquid_rest_density;
+    for (int a = 0; a < 3; ++a) sphere_gradient_[3 * s + a] = g[a];
+  }
+}
+
+// finite_volume, after the pressure pairs: the sphere keeps only the part of its pressure force that a
+// non-uniform pressure makes. The symmetric pair form (P_i/rho_i^2 + P_s/rho_s^2) grad B is what keeps
+// the liquid out of the ball, but summed over a discrete liquid its uniform part,
+//   F_uniform = sum_i m_i rho_eq P_s (1/rho_i^2 + 1/rho_s^2) grad_i B_is,
+// vanishes only if the liquid sits isotropically around the sphere; P_s ~ rho g depth is large against
+// rho g R, so a slight anisotropy of the liquid next to the ball gave a force of several % of rho g V that
+// grew with depth (measured: -7.5 % of the buoyancy at R = dx, 0.15 m deep; zero in the continuum). The
+// sphere's force is therefore the pair sum minus F_uniform (a constant pressure then exerts exactly no
+// force), and F_uniform goes back to the liquid neighbours in proportion to m_i B_is, so the liquid's
+// local balance is disturbed by a tiny uniform acceleration and liquid + spheres still conserve momentum
+// exactly.
+void SphDemCoupling::balance_uniform_pressure(const ParticleArrays& p, double* acc) {
+  const std::size_t ns = radius_.size();
+  const double* x = p.position.data();
+  std::vector<double> per_mass(3 * ns, 0.0);  // F_uniform / sum_i m_i B_is [N/kg]
+#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
+  for (std::size_t s = 0; s < ns; ++s) {
+    const double ps = sphere_pressure_[s], rs = sphere_density_[s];
+    double f[3] = {0, 0, 0}, mass_weight = 0.0;
+    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
+      const std::int64_t k = sphere_pair_[q];
+      const std::size_t i = pair_liquid_[k];
+      const double rho_i = p.density[i];
+      // the sphere's side of the uniform part: -m_i x (its contribution to a_i)
+      const double c = p.mass[i] * rho_eq_[s] * ps * (1.0 / (rho_i * rho_i) + 1.0 / (rs * rs)) * pair_f_[k];
+      for (int a = 0; a < 3; ++a) f[a] += c * domain_.separation(a, x[3 * i + a] - position_[3 * s + a]);
+      mass_weight += p.mass[i] * pair_w_[k];
+    }
+    if (mass_weight > 0.0)
+      for (int a = 0; a < 3; ++a) per_mass[3 * s + a] = f[a] / mass_weight;
+  }
+  const std::size_t nt = touched_.size();
+#pragma omp parallel for schedule(static) if (nt > 512)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    const double mi = p.mass[i];
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      const double* g = &per_mass[3 * pair_sphere_[k]];
+      const double w = pair_w_[k];
+      double* fk = &pair_force_[3 * k];
+      for (int a = 0; a < 3; ++a) {
+        acc[3 * i + a] += w * g[a];
+        fk[a] -= mi * w * g[a];
+      }
+    }
+  }
+}
+
 void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
   reset_solid_fraction(p.count);
   find_pairs(p);
   const std::size_t nt = touched_.size();
-  const double* m = mass_.data();
+  const double* m = rho_eq_.data();
 #pragma omp parallel for schedule(static) if (nt > 1024)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
     double solid = 0.0;
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) solid += m[pair_sphere_[k]] * pair_w_[k];
     phi_[i] = coupling::solid_fraction(density[i], solid);  // eq 20: liquid part = the core's summation
-    density[i] += solid;                                    // eq 15
+    density[i] += solid;                                    // eq 15 (finite_volume: rho_eq B)
   }
 }
 
@@ -466,33 +630,16 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     for (std::size_t t = 0; t < nt; ++t) {
       double solid = 0.0;
       for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k)
-        solid += mass_[pair_sphere_[k]] * pair_w_[k];
+        solid += rho_eq_[pair_sphere_[k]] * pair_w_[k];
       const std::size_t i = touched_[t];
       phi_[i] = coupling::solid_fraction(p.density[i] - solid, solid);
     }
   }
 
-  // Sphere pressure: Shepard average of the liquid neighbours' pressure; density by inverse Tait.
+  fit_sphere_pressures(p);
   std::vector<double> p_over_rho2(ns, 0.0);
-#pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
-  for (std::size_t s = 0; s < ns; ++s) {
-    double sum_w = 0.0, sum_pw = 0.0;
-    for (std::int64_t q = sphere_start_[s]; q < sphere_start_[s + 1]; ++q) {
-      const std::int64_t k = sphere_pair_[q];
-      sum_w += pair_w_[k];
-      sum_pw += pair_w_[k] * p.pressure[pair_liquid_[k]];
-    }
-    double ps = 0.0, rhos = params_.liquid_rest_density;
-    if (sum_w > 0.0) {
-      ps = sum_pw / sum_w;
-      if (params_.clamp_negative_pressure) ps = std::max(ps, 0.0);
-      // Liquid pressures are >= -B (Tait), so is their average: the base stays > 0; guard round-off.
-      rhos = params_.liquid_rest_density * std::pow(std::max(ps / eos_.stiffness() + 1.0, 1e-12), 1.0 / eos_.gamma);
-    }
-    sphere_pressure_[s] = ps;
-    sphere_density_[s] = rhos;
-    p_over_rho2[s] = ps / (rhos * rhos);
-  }
+  for (std::size_t s = 0; s < ns; ++s)
+    p_over_rho2[s] = sphere_pressure_[s] / (sphere_density_[s] * sphere_density_[s]);
 
   // Liquid side, in four passes: (0) per sphere, the default law's drag coefficient from the solid
   // fraction around it; (1) every pair's pressure acceleration and drag rate gamma [1/s]; (2) per sphere,
@@ -505,6 +652,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   const double nu = params_.kinematic_viscosity, kv = params_.viscous_multiplier;
   const double C = params_.darcy_constant, ckc = params_.kozeny_carman_multiplier;
   const bool paper_law = params_.drag_law == DragLaw::paper;
+  const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
   const double* x = p.position.data();
   // (0) Default law: Phi_s is the mean of eq 20's Phi_i over the sphere's liquid neighbours, weighted by
   // their share of its kernel, (m_i / rho_i) W_is; the sphere's drag coefficient K_s (darcy.hpp) is shared
@@ -537,13 +685,20 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     double sum_a[3] = {0, 0, 0};
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
       const std::int32_t s = pair_sphere_[k];
-      const double F = pair_f_[k], ms = mass_[s];
+      const double F = pair_f_[k], ms = rho_eq_[s];  // ms F = m_s (dW/dr)/r (point) or rho_eq (dB/dr)/r
       double d[3], r2 = 0.0;
       for (int a = 0; a < 3; ++a) {
         d[a] = domain_.separation(a, xi[a] - position_[3 * s + a]);
         r2 += d[a] * d[a];
       }
       const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
+      // finite_volume: the slope of the pressure inside the ball, -(1/rho_eq) T(d) G_s (sphere_volume_kernel.hpp)
+      double slope[3] = {0, 0, 0};
+      if (finite_volume) {
+        const double* G = &sphere_gradient_[3 * s];
+        const double dG = d[0] * G[0] + d[1] * G[1] + d[2] * G[2];
+        for (int a = 0; a < 3; ++a) slope[a] = -(pair_ma_[k] * G[a] + pair_mb_[k] * d[a] * dG) / ms;
+      }
       // cv < 0 in the paper law (x . grad W < 0): a drag towards the sphere's velocity.
       pair_gamma_[k] = paper_law ? -kv * darcy_lambda(phi, C, radius_[s]) * ms *
                                        laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]),
@@ -551,13 +706,15 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
                                  : share_norm[s] * pair_w_[k] / rho_i;  // K_s (m_i W_is / rho_i) / (S_s m_i)
       double* fk = &pair_force_[3 * k];
       for (int a = 0; a < 3; ++a) {
-        const double ak = cp * d[a];
+        const double ak = cp * d[a] + slope[a];
         sum_a[a] += ak;
         fk[a] = -mi * ak;
       }
     }
     for (int a = 0; a < 3; ++a) acc[3 * i + a] += sum_a[a];
   }
+
+  if (finite_volume) balance_uniform_pressure(p, acc);
 
   // K of each sphere, and the factor that makes the DEM's explicit step an exact exponential relaxation;
   // then the share (1 - phi)(F_p + F_other) / K of the other forces that goes through the drag to the liquid.

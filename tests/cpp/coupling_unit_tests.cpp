@@ -16,6 +16,7 @@
 
 #include "sphdem/coupling/darcy.hpp"
 #include "sphdem/coupling/sph_dem_coupling.hpp"
+#include "sphdem/coupling/sphere_volume_kernel.hpp"
 #include "sphdem/cubic_spline_kernel.hpp"
 #include "sphdem/errors.hpp"
 #include "sphdem/tait_eos.hpp"
@@ -46,6 +47,7 @@ static Scene make_scene(unsigned seed, bool periodic, double darcy_constant, int
   cp.kinematic_viscosity = 1e-3;
   cp.smoothing_length = h;
   cp.drag_law = law;
+  cp.sphere_model = SphereModel::point;  // the brute-force reference below is written for eq 15 as printed
   cp.darcy_constant = darcy_constant;
   cp.viscous_multiplier = 3.08;
   cp.kozeny_carman_multiplier = 0.9;
@@ -539,6 +541,110 @@ static void relaxation_scales_each_sphere() {
         "relaxed drag with other forces: momentum not conserved");
 }
 
+// ---------------------------------------------------------------------------------------------
+// The finite-volume sphere (sphere_volume_kernel.hpp): its kernel integrals, and the coupling with it.
+static void sphere_volume_kernel_integrals() {
+  const double h = 1.3;
+  for (double R : {0.05, 0.5, 1.0, 2.0, 3.0}) {
+    const SphereVolumeKernel K(R, h, 1024);  // the coupling's table size
+    const double V = 4.0 / 3.0 * M_PI * R * R * R, S = K.support();
+    const int n = 40000;
+    double all = 0.0, out = 0.0, slope = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const double r = (k + 0.5) * S / n, dV = 4.0 * M_PI * r * r * S / n;
+      const SphereVolumeKernel::Values v = K.at(r);
+      all += v.fraction * dV;
+      if (r > R) {
+        out += v.fraction * dV;
+        slope += (v.moment_a + v.moment_b * r * r / 3.0) * dV;  // the angular mean of T_zz
+      }
+    }
+    // B is the ball convolved with a normalised kernel: it integrates to V.
+    CHECK(close(all, V, 2e-5), "R = %g: integral of B = %.8g, V = %.8g", R, all, V);
+    // Continuum Archimedes: liquid at rest outside the ball with P = P_s + G . z pushes the sphere with
+    // -V G exactly, the uniform-pressure pair part giving V B(R) + int_out B and the slope part -int_out T.
+    double BR, dBR, mR, dmR;
+    SphereVolumeKernel::exact(R, R, h, BR, dBR, mR, dmR);
+    CHECK(close(V * BR + out - slope, V, 1e-4), "R = %g: continuum buoyancy %.6f of rho g V", R,
+          (V * BR + out - slope) / V);
+    // Derivatives against central differences, and the table against the exact integrals.
+    for (double r : {0.3 * R, 0.99 * R, 1.01 * R, R + h, R + 1.9 * h}) {
+      double B, dB, m, dm, Bp, dBp, mp, dmp, Bm, dBm, mm, dmm;
+      const double e = 1e-6 * S;
+      SphereVolumeKernel::exact(r, R, h, B, dB, m, dm);
+      SphereVolumeKernel::exact(r + e, R, h, Bp, dBp, mp, dmp);
+      SphereVolumeKernel::exact(r - e, R, h, Bm, dBm, mm, dmm);
+      CHECK(close(dB, (Bp - Bm) / (2 * e), 1e-6, 1e-10) && close(dm, (mp - mm) / (2 * e), 1e-6, 1e-10),
+            "R = %g, r = %g: derivatives %.10g vs %.10g, %.10g vs %.10g", R, r, dB, (Bp - Bm) / (2 * e), dm,
+            (mp - mm) / (2 * e));
+      const SphereVolumeKernel::Values v = K.at(r);
+      // Linear interpolation on 1024 nodes: ~1e-5 relative where the kernel's kinks (s = h, 2h) pass.
+      CHECK(close(v.fraction, B, 1e-4, 1e-8) && close(v.gradient_over_r, dB / r, 1e-4, 1e-8) &&
+                close(v.moment_a, m / r, 1e-4, 1e-8),
+            "R = %g, r = %g: table %.8g %.8g %.8g vs exact %.8g %.8g %.8g", R, r, v.fraction, v.gradient_over_r,
+            v.moment_a, B, dB / r, m / r);
+    }
+  }
+  // A small sphere is eq 15's point: B -> V W(r).
+  const double R = 0.01, V = 4.0 / 3.0 * M_PI * R * R * R;
+  const CubicSplineKernel W(h);
+  for (double r : {0.3, 1.0, 1.7}) {
+    double B, dB, m, dm;
+    SphereVolumeKernel::exact(r, R, h, B, dB, m, dm);
+    CHECK(close(B / V, W.value(r), 1e-3) && close(dB / V, W.derivative(r), 1e-3), "R -> 0 at r = %g: B/V = %.8g, W = %.8g",
+          r, B / V, W.value(r));
+  }
+  // A sphere larger than the support fills the whole kernel at its centre.
+  CHECK(close(SphereVolumeKernel(3.0, h).at(0.0).fraction, 1.0, 1e-9), "B(0) for R > 2h must be 1");
+}
+
+static void finite_volume_coupling() {
+  for (bool periodic : {false, true}) {
+    Scene sc = make_scene(31, periodic, 0.0, 8, DragLaw::kozeny_carman);
+    sc.params.sphere_model = SphereModel::finite_volume;
+    const Result r = evaluate(sc);
+    CHECK(r.pairs > 0, "finite volume: no pairs");
+    // Action = reaction, to round-off, also with the uniform-pressure balance of the spheres.
+    CHECK(momentum_residual(sc.p, r.acc, r.force) < 1e-13, "finite volume (periodic %d): momentum not conserved", periodic);
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const Result one = evaluate(sc);
+    omp_set_num_threads(std::max(2, threads));
+    const Result many = evaluate(sc);
+    omp_set_num_threads(threads);
+    CHECK(one.acc == many.acc && one.force == many.force && one.density == many.density,
+          "finite volume: results must be bitwise identical for 1 and %d threads", std::max(2, threads));
+  }
+  // A uniform pressure exerts no force on a sphere (the sphere keeps only what a non-uniform pressure
+  // makes), while the liquid is still pushed out of the ball; a linear pressure gives -V G exactly
+  // through the fit, whatever the (random) arrangement of the liquid.
+  Scene sc = make_scene(32, false, 0.0, 8, DragLaw::kozeny_carman);
+  sc.params.sphere_model = SphereModel::finite_volume;
+  sc.params.kinematic_viscosity = 0.0;  // pressure only
+  for (std::size_t i = 0; i < sc.p.count; ++i) sc.p.pressure[i] = 1500.0;
+  SphDemCoupling c(sc.params, sc.domain);
+  c.set_spheres(sc.sx.data(), sc.sv.data(), sc.sr.data(), sc.sr.size());
+  c.add_density(sc.p, sc.p.density.data());
+  std::vector<double> acc(3 * sc.p.count, 0.0);
+  c.add_acceleration(sc.p, sc.p.velocity.data(), acc.data());
+  const double scale = 1500.0 * M_PI * sc.sr[0] * sc.sr[0];  // P on one hemisphere's projected area
+  double worst = 0.0;
+  for (double f : c.sphere_forces()) worst = std::max(worst, std::abs(f));
+  CHECK(worst < 1e-12 * scale, "uniform pressure: sphere force %.3g N (scale %.3g N)", worst, scale);
+  const double G[3] = {300.0, -200.0, -9810.0};  // [Pa/m]
+  for (std::size_t i = 0; i < sc.p.count; ++i) {
+    sc.p.pressure[i] = 1500.0;
+    for (int a = 0; a < 3; ++a) sc.p.pressure[i] += G[a] * (sc.p.position[3 * i + a] - sc.sx[a]);
+  }
+  c.set_spheres(sc.sx.data(), sc.sv.data(), sc.sr.data(), sc.sr.size());
+  c.add_density(sc.p, sc.p.density.data());
+  c.add_acceleration(sc.p, sc.p.velocity.data(), acc.data());
+  for (int a = 0; a < 3; ++a)
+    CHECK(close(c.sphere_pressure_gradient()[a], G[a], 1e-9), "fitted G[%d] = %.10g, expected %g", a,
+          c.sphere_pressure_gradient()[a], G[a]);
+  CHECK(close(c.sphere_pressure()[0], 1500.0, 1e-9), "fitted P_s = %.10g", c.sphere_pressure()[0]);
+}
+
 int main() {
   darcy_hand_values();
   drag_law_hand_values();
@@ -555,5 +661,7 @@ int main() {
   far_spheres_do_nothing();
   thread_count_independent();
   spheres_reset_between_density_and_forces();
+  sphere_volume_kernel_integrals();
+  finite_volume_coupling();
   return sphdem_test::report();
 }

@@ -133,10 +133,17 @@ def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float, referenc
     return points + np.outer(compressed - s, up)
 
 
-def _outside_solids(points: np.ndarray, scene: dict) -> np.ndarray:
-    """Removes the liquid that the solids displace (liquid and solids share the space between spheres).
+def _outside_solids(points: np.ndarray, scene: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Removes the liquid that the solids displace (liquid and solids share the space between spheres):
+    the points kept and the liquid fraction of each (its mass is that fraction of a full particle's).
 
-    Single spheres ('solids.spheres'): the lattice points inside a sphere are dropped.
+    Single spheres ('solids.spheres'), finite-volume spheres (coupling.sphere_model, the default): each
+    point keeps the liquid fraction 1 - f of its lattice cell (f: the part of the cell inside spheres,
+    by 8^3 sub-points), and points with less than 5 % are dropped. So the liquid removed is the sphere's
+    volume to about 1 %, also for R < dx where no lattice point lies inside the sphere; dropping whole
+    points instead removes 0 or dx^3 for a sphere of 0.52 dx^3 and leaves the liquid around it strained
+    (measured: +7 % buoyancy at R = 0.5 dx with no point inside). Point spheres (eq 15 as printed): the
+    lattice points inside a sphere are dropped.
     Sphere lattices (porous blocks, 'solids.lattices'): a point is kept when the liquid fraction
     1 - f of its cell exceeds an ordered-dither threshold (f: solid fraction of the cell). Dropping only
     the points inside spheres would work for dx << R, but at dx ~ R the two lattices beat against each
@@ -146,13 +153,22 @@ def _outside_solids(points: np.ndarray, scene: dict) -> np.ndarray:
     the inside test."""
     spheres = scene["solids"]["spheres"]
     lattices = scene["solids"]["lattices"]
+    fraction = np.ones(len(points))
     if not spheres and not lattices:
-        return points
+        return points, fraction
     keep = np.ones(len(points), bool)
+    dx = scene["liquid"]["particle_spacing"]
+    finite_volume = scene["coupling"].get("sphere_model", "finite_volume") != "point"
     for sphere in spheres:  # per sphere, on the points of its bounding box only
         c, r = np.array(sphere["center"]), sphere["radius"]
-        near = np.flatnonzero(np.all(np.abs(points - c) < r, axis=1))
-        keep[near[np.linalg.norm(points[near] - c, axis=1) < r]] = False
+        if finite_volume:
+            near = np.flatnonzero(np.all(np.abs(points - c) < r + 0.5 * dx, axis=1))
+            fraction[near] -= _cell_fraction_in_sphere(points[near], c, r, dx)
+        else:
+            near = np.flatnonzero(np.all(np.abs(points - c) < r, axis=1))
+            keep[near[np.linalg.norm(points[near] - c, axis=1) < r]] = False
+    if finite_volume:
+        keep &= fraction >= 0.05
     if lattices:
         dx = scene["liquid"]["particle_spacing"]
         solid = sum(_lattice_solid_fraction(points, lat, dx) for lat in lattices)
@@ -160,7 +176,16 @@ def _outside_solids(points: np.ndarray, scene: dict) -> np.ndarray:
         index = np.rint((points[touched] - np.array(scene["domain"]["lo"])) / dx - 0.5).astype(np.int64) % 2
         threshold = _DITHER[index[:, 0], index[:, 1], index[:, 2]]
         keep[np.flatnonzero(touched)[1.0 - solid[touched] <= threshold]] = False
-    return points[keep]
+    return points[keep], np.clip(fraction[keep], 0.0, 1.0)
+
+
+def _cell_fraction_in_sphere(points: np.ndarray, centre: np.ndarray, radius: float, dx: float,
+                             samples: int = 8) -> np.ndarray:
+    """Fraction of each point's lattice cell (side dx, centred on the point) inside one sphere."""
+    offsets = (np.arange(samples) + 0.5) / samples - 0.5
+    sub = np.stack([g.ravel() for g in np.meshgrid(offsets, offsets, offsets, indexing="ij")], axis=1) * dx
+    y = points[:, None, :] + sub[None, :, :]
+    return (np.linalg.norm(y - centre, axis=2) < radius).mean(axis=1)
 
 
 # Thresholds of a 2 x 2 x 2 ordered dither, indexed by the lattice index parities (i, j, k): the first
@@ -234,12 +259,13 @@ def make_particles(scene: dict) -> dict:
     reference = hydrostatic_reference(liquid, scene, dx)
     if liq["hydrostatic_start"]:
         liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
-    liquid = _outside_solids(liquid, scene)  # after compression: the holes are where the spheres are
+    liquid, liquid_fraction = _outside_solids(liquid, scene)  # after compression: the holes are where the spheres are
     if liq["count"] is not None:
         if liq["count"] > len(liquid):
             raise SceneError(f"liquid.count = {liq['count']}: the regions hold only {len(liquid)} particles")
         rng = np.random.default_rng(liq["count_seed"])
-        liquid = liquid[np.sort(rng.choice(len(liquid), liq["count"], replace=False))]
+        chosen = np.sort(rng.choice(len(liquid), liq["count"], replace=False))
+        liquid, liquid_fraction = liquid[chosen], liquid_fraction[chosen]
     parts = [liquid]
     kinds = [np.full(len(liquid), FLUID, np.uint8)]
     if walls and scene["wall_model"]["type"] == "dummy_particles":
@@ -260,6 +286,7 @@ def make_particles(scene: dict) -> dict:
     kind = np.concatenate(kinds)
     n = len(position)
     mass = np.full(n, liq["rest_density"] / lattice_kernel_sum(dx, h))
+    mass[:len(liquid)] *= liquid_fraction  # the liquid comes first
     velocity = np.zeros((n, 3))
     velocity[kind == FLUID] = liq["initial_velocity"]
     return {"position": position, "velocity": velocity, "mass": mass, "kind": kind,

@@ -10,6 +10,7 @@ def make_coupling(scene: dict, sim) -> tuple:
     values = coupling_values(scene)
     params = _core.CouplingParameters.from_fluid(sim.config.fluid)
     params.drag_law = getattr(_core.DragLaw, values["drag_law"])
+    params.sphere_model = getattr(_core.SphereModel, values["sphere_model"])
     params.darcy_constant = values["darcy_constant"]
     params.viscous_multiplier = values["viscous_multiplier"]
     params.kozeny_carman_multiplier = values["kozeny_carman_multiplier"]

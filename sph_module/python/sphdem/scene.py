@@ -92,6 +92,10 @@ SCHEMA = {
         "drag_law": ("kozeny_carman", "'kozeny_carman': per sphere 6 pi mu R (1 - Phi) F_hat(Phi) (u - U), Stokes "
                                       "for a lone sphere, Kozeny-Carman in a bed, independent of h (docs/coupling.md); "
                                       "'paper': eq 7 x lambda(Phi) of eq 19 x k_visc, as printed"),
+        "sphere_model": (None, "'finite_volume': a sphere enters the liquid's kernel sums as its ball convolved with "
+                               "the kernel, so it displaces exactly its volume (buoyancy rho_l g V at any R/h); "
+                               "'point': eq 15 as printed (right only for R << h); default: finite_volume with "
+                               "the kozeny_carman law, point with the paper law (docs/coupling.md)"),
         "viscous_multiplier": ("calibrated", "k_visc [-]: the lone sphere's Stokes term (paper law: eq 7's "
                                              "multiplier); a number or 'calibrated' (studies/calibration/coupling.json)"),
         "kozeny_carman_multiplier": ("calibrated", "c_KC [-] of the Kozeny-Carman term (1 = Kozeny-Carman's 180/d^2); "
@@ -325,6 +329,10 @@ def validate(raw: dict) -> dict:
     cp = s["coupling"]
     if cp["drag_law"] not in ("kozeny_carman", "paper"):
         raise SceneError(f"scene key 'coupling.drag_law' = {cp['drag_law']!r}: must be 'kozeny_carman' or 'paper'")
+    if cp["sphere_model"] is None:
+        cp["sphere_model"] = "point" if cp["drag_law"] == "paper" else "finite_volume"
+    if cp["sphere_model"] not in ("finite_volume", "point"):
+        raise SceneError(f"scene key 'coupling.sphere_model' = {cp['sphere_model']!r}: must be 'finite_volume' or 'point'")
     for key in ("viscous_multiplier", "kozeny_carman_multiplier", "darcy_constant"):
         if cp[key] != "calibrated":
             cp[key] = _number(cp[key], f"coupling.{key}", nonnegative=True)

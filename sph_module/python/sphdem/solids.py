@@ -49,7 +49,8 @@ def coupling_values(scene: dict, calibration_file: Path = CALIBRATION_FILE) -> d
         if section:
             calibrated = {**UNCALIBRATED[law], **{k: section[k] for k in COUPLING_KEYS if k in section},
                           "source": f"{calibration_file} [{law}]"}
-    out = {"drag_law": law}
+    model = scene["coupling"].get("sphere_model") or ("point" if law == "paper" else "finite_volume")
+    out = {"drag_law": law, "sphere_model": model}
     for key in COUPLING_KEYS:
         value = scene["coupling"][key]
         out[key] = calibrated[key] if value == "calibrated" else value

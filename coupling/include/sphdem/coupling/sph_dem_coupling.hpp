@@ -47,8 +47,10 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
+#include "sphdem/coupling/sphere_volume_kernel.hpp"
 #include "sphdem/cubic_spline_kernel.hpp"
 #include "sphdem/domain.hpp"
 #include "sphdem/external_term.hpp"
@@ -62,6 +64,13 @@ namespace sphdem::coupling {
 // FluidModel (from_fluid() copies them), or the solids would see another kernel and another EOS.
 // How the liquid-sphere drag is modelled (see the header comment). Both keep eq 6 for the pressure.
 enum class DragLaw { kozeny_carman, paper };
+// How a sphere enters the liquid's kernel sums (eq 15 and eq 6); see sphere_volume_kernel.hpp.
+//   finite_volume (default): the kernel convolved with the ball, B(x_i - X), with the pressure inside the
+//     ball taken linear (P_s + G_s . z, fitted to the liquid around it): the sphere displaces exactly its
+//     volume, so its buoyancy is rho_l g V at any R / h. Support R + 2h.
+//   point: eq 15 as printed, m_s W(|x_i - X|) with m_s = rho_l0 V, and eq 6 with P_s the Shepard average;
+//     right only for R << h (0.78 of the buoyancy at R = dx, 0.42 at R = 2 dx, measured). Support 2h.
+enum class SphereModel { finite_volume, point };
 
 struct CouplingParameters {
   double liquid_rest_density = 0.0;  // rho_l0 [kg/m^3] (eq 15 mass, Tait rest density)
@@ -69,6 +78,7 @@ struct CouplingParameters {
   double kinematic_viscosity = 0.0;  // nu [m^2/s] in eq 7 (0 switches the drag off)
   double smoothing_length = 0.0;     // h [m]; cubic spline, support 2h, as the liquid
   DragLaw drag_law = DragLaw::kozeny_carman;
+  SphereModel sphere_model = SphereModel::finite_volume;
   double viscous_multiplier = 1.0;   // k_visc [-]: the lone sphere's Stokes term (paper law: eq 7's multiplier,
                                      // ~3.08 for the paper's settling sphere)
   double kozeny_carman_multiplier = 1.0;  // c_KC [-] of the default law; 1 = Kozeny-Carman's 180 / d^2
@@ -127,6 +137,8 @@ class SphDemCoupling : public ExternalTerm {
   const std::vector<double>& solid_fraction() const { return phi_; }
   // P_s [Pa] and rho_s [kg/m^3] of each sphere from the last add_acceleration().
   const std::vector<double>& sphere_pressure() const { return sphere_pressure_; }
+  // G_s [Pa/m], 3 per sphere: the liquid's pressure gradient at the sphere (finite_volume; 0 for point).
+  const std::vector<double>& sphere_pressure_gradient() const { return sphere_gradient_; }
   const std::vector<double>& sphere_density() const { return sphere_density_; }
   // Drag coefficient K of each sphere from the last add_acceleration() [kg/s]: the sum over its pairs of
   // m_i x (drag rate), so its drag is K (u - U) for a uniform liquid velocity u; the relaxation factor,
@@ -145,9 +157,13 @@ class SphDemCoupling : public ExternalTerm {
     std::vector<std::int32_t> liquid_count;  // pairs of each touched liquid particle
     std::vector<std::size_t> liquid;
     std::vector<std::int32_t> sphere;
-    std::vector<double> w, f;
+    std::vector<double> w, f, ma, mb;
   };
 
+  void assign_volume_kernels();
+  double liquid_density_at(double pressure) const;  // inverse Tait, with the liquid's clamp [kg/m^3]
+  void fit_sphere_pressures(const ParticleArrays& particles);
+  void balance_uniform_pressure(const ParticleArrays& particles, double* acceleration);
   void build_grid();
   void find_pairs(const ParticleArrays& particles);
   void reset_solid_fraction(std::size_t count);
@@ -160,8 +176,19 @@ class SphDemCoupling : public ExternalTerm {
   TaitEquationOfState eos_;
   double support2_;
 
-  // Spheres (positions wrapped on periodic axes) and their eq 15 masses.
-  std::vector<double> position_, velocity_, radius_, mass_, dem_mass_;
+  // Spheres (positions wrapped on periodic axes) and the density rho_eq = rho_l0 that multiplies their
+  // kernel weight in eq 15 and eq 6 (the sphere stands for the liquid its volume holds at rest density;
+  // in a column compressed by delta rho / rho -- <= 1 % by WCSPH's design -- its buoyancy is short by the
+  // same fraction: measured -0.6 % at 0.24 m depth, c0 = 20 m/s. Taking rho_eq from the previous step's
+  // pressures removed that, but made every evaluation depend on the last one's pressures: not kept).
+  std::vector<double> position_, velocity_, radius_, rho_eq_, dem_mass_;
+  std::vector<double> sphere_gradient_;          // G_s [Pa/m], 3 per sphere
+  // finite_volume: one tabulated kernel per distinct radius (radii equal to 1e-4 share one), and the
+  // index of each sphere's.
+  std::vector<SphereVolumeKernel> volume_kernels_;
+  std::unordered_map<long long, std::int32_t> volume_kernel_index_;  // key: round(ln R / ln(1 + 1e-4))
+  std::vector<std::int32_t> kernel_of_;
+  double max_reach_ = 0.0;                      // largest pair distance: 2h (+ largest R, finite_volume)
   std::vector<double> force_, sphere_pressure_, sphere_density_, sphere_drag_, sphere_relaxation_;
   std::vector<double> other_force_;   // F_other, 3 per sphere (empty: zero)
   std::vector<double> sphere_phi_;    // Phi_s of the default drag law
@@ -184,7 +211,8 @@ class SphDemCoupling : public ExternalTerm {
   std::vector<std::int64_t> touched_start_;  // their pairs: [touched_start_[t], touched_start_[t+1])
   std::vector<std::size_t> pair_liquid_;
   std::vector<std::int32_t> pair_sphere_;
-  std::vector<double> pair_w_, pair_f_;      // W and (dW/dr)/r
+  std::vector<double> pair_w_, pair_f_;      // B and (dB/dr)/r (point: V W and V (dW/dr)/r)
+  std::vector<double> pair_ma_, pair_mb_;    // the first moment's a = m/r and b = (m' - m/r)/r^2 (finite_volume)
   std::vector<double> pair_force_;           // force on the sphere [N], 3 per pair
   std::vector<double> pair_gamma_;           // implicit drag: gamma of the pair [1/s]
   bool implicit_drag_ = false;
