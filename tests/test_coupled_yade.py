@@ -21,8 +21,8 @@ def coupled(tmp_path, name, *sets):
 def test_settling_sphere_reaches_stokes_with_calibrated_multiplier(tmp_path):
     # The calibration (studies/calibration/coupling.json) was fitted on another case, the same sphere in a
     # periodic box (no walls, Hasimoto's correction); here it settles on the axis of the paper's cylinder,
-    # whose wall slows it by Haberman & Sayre's factor 1.263. Measured: -2.0 % against that (0.169 m/s for
-    # 0.1726 m/s). 3 %: the calibration's tolerance (1 %), the run's velocity spread over the window (~2 %;
+    # whose wall slows it by Haberman & Sayre's factor 1.263. Measured: -0.08 % against that (0.1724 m/s for
+    # 0.1726 m/s; -2.0 % with point spheres). 3 %: the calibration's tolerance (1 %), the run's velocity spread over the window (~2 %;
     # the tank's liquid is not at rest, see test_denser_sphere... below). (The earlier calibration was fitted
     # here against the unbounded Stokes speed, so its k_visc carried the wall's 26 % too.)
     out = coupled(tmp_path, "settle")

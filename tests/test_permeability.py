@@ -56,10 +56,9 @@ def test_the_measurement_is_a_steady_darcy_flow():
 @pytest.mark.parametrize("phi", [0.35, 0.5, 0.65])
 def test_bed_has_the_kozeny_carman_permeability(phi):
     # 20 %: Kozeny-Carman itself describes random packings to about that (its constant 180 on d^2 is
-    # 150-180 in the literature), and the bed here is a lattice. Measured with the per-sphere
-    # Kozeny-Carman drag at dx = R: k / k_KC = 0.83, 0.89, 0.96 (the drag rate alone, as if the liquid
-    # moved uniformly, gives 1.04, 0.89, 0.98; at Phi = 0.35 the flowing liquid's eq 20 solid fraction is
-    # 0.28 on average and it flows 20 % slower than a uniform flow with the same drag would).
+    # 150-180 in the literature), and the bed here is a lattice. Measured with the finite-volume spheres
+    # and c_KC = 0.993 (fitted to the geometric mean of nine beds at the module's default drive) at
+    # dx = R: k / k_KC = 0.913, 0.964, 1.105 (point spheres, c_KC = 1.16 fitted on one bed: 0.83, 0.89, 0.96).
     r = bed(phi)
     assert r["steady"], r["stop"]
     assert abs(r["k_over_kc"] - 1) < 0.2, f"k / k_KC = {r['k_over_kc']:.3f} at Phi = {phi}"
@@ -67,7 +66,7 @@ def test_bed_has_the_kozeny_carman_permeability(phi):
 
 def test_permeability_does_not_depend_on_the_liquid_resolution():
     # dx = R and dx = 2R (h / dx = 1.3 both): a drag law that depends on the kernel (the paper's eq 7 x
-    # lambda: k ~ h^2) fails by a factor ~3. 10 %: measured 0.957 with the per-sphere Kozeny-Carman drag.
+    # lambda: k ~ h^2) fails by a factor ~3. 10 %: measured 1.016 (finite-volume spheres; 0.957 with point ones).
     fine, coarse = bed(0.5, 1.0), bed(0.5, 2.0)
     assert fine["steady"] and coarse["steady"], (fine["stop"], coarse["stop"])
     assert abs(coarse["k"] / fine["k"] - 1) < 0.1, (fine["k"], coarse["k"])

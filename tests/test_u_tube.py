@@ -46,16 +46,19 @@ def test_the_block_damps_the_u_tube_to_near_critical(runs):
     # About half of the block's volume is liquid particles (paper: 47.64 %; the 2 x 2 x 2 dither of
     # build.py keeps 4 of 8 lattice points per pore-filled group).
     assert 0.45 < block["liquid_fraction_in_block"] < 0.55, block["liquid_fraction_in_block"]
-    # One swing through zero, then nearly gone: the first extremum after the start is below 30 % of
-    # Delta H0 (measured 22 %) where the control's is above 60 % (76 %).
+    # One swing through zero, then nearly gone: the first extremum after the start is below 35 % of
+    # Delta H0 where the control's is above 60 % (76 %). 35 %: what this damped oscillator gives with a plug
+    # of 2.5 x Kozeny-Carman's K, the bound on K below (1 x K_KC: 7 %). Measured 29.6 % with the
+    # finite-volume spheres and the joint calibration of Dec 2026 (K = 2.08 K_KC at dx = 4 R; 22 % before).
     assert len(block["envelope_peaks"]) >= 2 and len(control["envelope_peaks"]) >= 2, (block, control)
-    assert block["envelope_peaks"][1] < 0.3 * block["delta_h0"], block["envelope_peaks"]
+    assert block["envelope_peaks"][1] < 0.35 * block["delta_h0"], block["envelope_peaks"]
     assert control["envelope_peaks"][1] > 0.6 * control["delta_h0"], control["envelope_peaks"]
-    # The block's damping is at least 3x the tube's own (measured 0.201 against 0.044 1/s in sigma).
+    # The block's damping is at least 3x the tube's own (measured 0.174 against 0.044 1/s in sigma).
     sigma_b, omega_b = damping(block)
     sigma_c, _ = damping(control)
     assert sigma_b > 3 * sigma_c, (sigma_b, sigma_c)
-    # The block's Darcy K from the damped oscillator, against Kozeny-Carman's: measured 1.6 x at dx = 4 R.
+    # The block's Darcy K from the damped oscillator, against Kozeny-Carman's: measured 2.08 x at dx = 4 R
+    # (twice as coarse as the calibration's beds, dx <= 2 R).
     # Bounds 0.5-2.5: a drag of the paper's eq 19 (5x or 1e-4x KC depending on its C) falls outside.
     geo = block
     phi, R, L = geo["solid_fraction"], geo["sphere_radius"], geo["block_length"]

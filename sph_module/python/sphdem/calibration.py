@@ -5,18 +5,21 @@ Default drag law ("kozeny_carman", docs/coupling.md): one joint fit of its two d
 - k_visc, the lone sphere's Stokes term: a sphere settling through a periodic box of liquid
   (sphdem/analysis/periodic_settling.py: the paper's Table 1 sphere, no walls, so the liquid is at rest)
   must settle at Stokes' velocity with Hasimoto's periodic-array correction, within 1 %.
-- c_KC, the Kozeny-Carman term: a fixed body-centred cubic bed at Phi = 0.5, dx = 1.5 R
-  (sphdem/analysis/permeability.py) must have Kozeny-Carman's permeability, within 3 %.
+- c_KC, the Kozeny-Carman term: fixed body-centred cubic beds at Phi = 0.35, 0.5 and 0.65, each at
+  dx = R, 1.5 R and 2 R (sphdem/analysis/permeability.py), must have Kozeny-Carman's permeability in
+  the geometric mean, within 3 %. One bed would do for the constant, but the beds scatter by +-15 % with
+  how the liquid lattice falls in the pores (Phi = 0.5: 0.83, 1.00, 0.84 at dx = R, 1.5 R, 2 R), so one
+  bed would set the others' error by where it happens to fall in that scatter.
 Each constant mostly sets its own target (the settling sphere's Phi_s is ~0.1, where F_hat is half each
 term; the bed's is 0.5, where the Stokes term is 5 % of F_hat), so alternating secant updates converge
-in two or three rounds of one settling run (~4 s) and one bed (~4 s).
+in two or three rounds of one settling run (~4 s) and nine beds (~90 s, two processes at a time).
 
 Paper law ("paper", `--law paper`): the paper's sequential procedure, k_visc on the settling sphere in
 its cylinder through YADE (eq 26 with the Haberman-Sayre wall factor), then C of eq 19 (m^2) on the
 U-tube (eq 27-29) against Kozeny-Carman's eq-29 C = 1/45. C_19 depends on the liquid resolution there
 (the drag scales about as nu / h^2): it is only valid at the spacing it was fitted at.
 
-  /usr/bin/python3 -m sphdem calibrate                      # the default law, jointly (~30 s)
+  /usr/bin/python3 -m sphdem calibrate                      # the default law, jointly (~5 min)
   /usr/bin/python3 -m sphdem calibrate --law paper          # the paper's law, through YADE (minutes)
 """
 from __future__ import annotations
@@ -121,7 +124,8 @@ def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: flo
 # Targets of the joint fit and the bed it is fitted on.
 SETTLING_TOLERANCE = 0.01
 BED_TOLERANCE = 0.03
-BED = {"phi": 0.5, "radius": 0.5, "spacing_over_radius": 1.5, "lattice": "bcc"}
+BEDS = [{"phi": phi, "radius": 0.5, "spacing_over_radius": dx, "lattice": "bcc"}
+        for phi in (0.35, 0.5, 0.65) for dx in (1.0, 1.5, 2.0)]
 
 
 def settling_error(k_visc: float, c_kc: float) -> dict:
@@ -131,11 +135,15 @@ def settling_error(k_visc: float, c_kc: float) -> dict:
 
 
 def bed_ratio(k_visc: float, c_kc: float) -> dict:
+    """k / k_KC of the BEDS, and their geometric mean as 'k_over_kc'."""
     from sphdem.analysis import permeability
-    r = permeability.measure(BED["phi"], BED["radius"], BED["spacing_over_radius"], BED["lattice"],
-                             viscous_multiplier=k_visc, kozeny_carman_multiplier=c_kc,
-                             overrides={"coupling.drag_law": "kozeny_carman"})
-    return {key: r[key] for key in ("k_over_kc", "phi_i_mean", "steady", "dx_over_r", "wall_s")}
+    points = [dict(bed, viscous_multiplier=k_visc, kozeny_carman_multiplier=c_kc,
+                   overrides={"coupling.drag_law": "kozeny_carman"}) for bed in BEDS]
+    beds = [{key: r[key] for key in ("phi", "dx_over_r", "k_over_kc", "phi_i_mean", "steady", "wall_s")}
+            for r in permeability.measure_many(points)]
+    mean = math.exp(sum(math.log(b["k_over_kc"]) for b in beds) / len(beds))
+    return {"k_over_kc": mean, "spread": [min(b["k_over_kc"] for b in beds), max(b["k_over_kc"] for b in beds)],
+            "beds": beds}
 
 
 def calibrate_joint(max_rounds: int = 6, k_visc: float = 1.0, c_kc: float = 1.0) -> dict:
@@ -149,7 +157,8 @@ def calibrate_joint(max_rounds: int = 6, k_visc: float = 1.0, c_kc: float = 1.0)
         bed = bed_ratio(k_visc, c_kc)
         history.append({"viscous_multiplier": k_visc, "kozeny_carman_multiplier": c_kc, "settling": settle, "bed": bed})
         print(f"[calibrate] k_visc = {k_visc:.4f}, c_KC = {c_kc:.4f}: settling {100 * settle['relative_error']:+.2f} %, "
-              f"bed k/k_KC = {bed['k_over_kc']:.4f}", flush=True)
+              f"beds k/k_KC = {bed['k_over_kc']:.4f} (geometric mean; {bed['spread'][0]:.3f}-{bed['spread'][1]:.3f})",
+              flush=True)
         if abs(settle["relative_error"]) <= SETTLING_TOLERANCE and abs(bed["k_over_kc"] - 1) <= BED_TOLERANCE:
             break
         if len(history) >= 2:
@@ -166,7 +175,8 @@ def calibrate_joint(max_rounds: int = 6, k_visc: float = 1.0, c_kc: float = 1.0)
     return {"viscous_multiplier": best["viscous_multiplier"], "kozeny_carman_multiplier": best["kozeny_carman_multiplier"],
             "settling_case": "sphdem/analysis/periodic_settling.py (Table 1 sphere, periodic box, Hasimoto)",
             "settling_target": f"Stokes x Hasimoto within {SETTLING_TOLERANCE:.0%}",
-            "bed_case": f"sphdem/analysis/permeability.py {BED}", "bed_target": f"Kozeny-Carman within {BED_TOLERANCE:.0%}",
+            "bed_case": f"sphdem/analysis/permeability.py, BCC beds {[(b['phi'], b['spacing_over_radius']) for b in BEDS]}",
+            "bed_target": f"Kozeny-Carman in the geometric mean within {BED_TOLERANCE:.0%}",
             "runs": history}
 
 
