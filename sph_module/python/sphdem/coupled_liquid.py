@@ -107,6 +107,10 @@ class CoupledLiquid:
         if mass is not None and len(mass) == len(self.bodies) and math.isfinite(self.dem_dt):
             m = mass if self.selected is None else mass[self.selected]
             out["drag_ratio"] = (drag / factor * self.dem_dt / m)[touched]
+        if self.forces is not None and self.bodies is not None and len(self.forces) == len(self.bodies) \
+                and getattr(self, "sphere_weight", None) is not None and len(self.sphere_weight) == len(self.bodies):
+            # every sphere: height [m], the liquid's vertical force on it and its weight [N] (the force budget by height)
+            out["budget"] = np.stack([self.bodies[:, 2], self.forces[:, 2], self.sphere_weight[:, 2]], axis=1)
         v = self.coupling_values
         k_visc, c_kc = v["viscous_multiplier"], v["kozeny_carman_multiplier"]
         if v["drag_law"] == "kozeny_carman" and k_visc > 0:  # F_hat over its Stokes term (c_KC = 0)
@@ -276,7 +280,8 @@ class CoupledLiquid:
 
     def _set_spheres(self, bodies: np.ndarray) -> None:
         """Hands the coupling the spheres within reach of the liquid: a sphere whose centre lies farther
-        than 2h outside the liquid's bounding box has no liquid neighbour, so it exerts and feels nothing,
+        than its reach (2h; R + 2h for a finite-volume sphere) outside the liquid's bounding box has no liquid
+        neighbour, so it exerts and feels nothing,
         and copying it and sorting it into the coupling's grid (40 ns per sphere, every sub-step) is
         wasted. Periodic domains hand over every sphere (the box test ignores images)."""
         self.selected = self._in_reach(bodies)
@@ -297,7 +302,10 @@ class CoupledLiquid:
         liquid = np.asarray(self.sim.position)[self.liquid_mask]
         if len(liquid) == 0:
             return np.zeros(0, dtype=np.int64)
-        lo, hi = liquid.min(axis=0) - self.reach, liquid.max(axis=0) + self.reach
+        reach = self.reach
+        if self.coupling_values.get("sphere_model") == "finite_volume" and len(bodies):
+            reach += float(bodies[:, 6].max())  # a finite-volume sphere's support is R + 2h
+        lo, hi = liquid.min(axis=0) - reach, liquid.max(axis=0) + reach
         inside = (bodies[:, 0] >= lo[0]) & (bodies[:, 0] <= hi[0])  # per axis: 10x faster than on (n, 3)
         for k in (1, 2):
             inside &= (bodies[:, k] >= lo[k]) & (bodies[:, k] <= hi[k])

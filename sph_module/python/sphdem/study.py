@@ -62,19 +62,43 @@ def case_status(h5: Path) -> str:
 
 def case_metrics(h5: Path, scene: dict) -> dict:
     """Numbers the conclusions are checked on: the mixing index late in the run (mean over the last
-    third of the blade-running time), and the share of the liquid within 0.2 R of the vessel wall."""
+    third of the blade-running time), the share of the liquid within 0.2 R of the vessel wall, and where
+    the liquid is: the share of liquid particles inside the bed (liquid_in_bed, late mean; see
+    liquid_in_bed()) and, where the run recorded its force budget, the share of the bed's weight the
+    liquid carries in its lower half (liquid_support_lower_bed, late mean)."""
     with h5py.File(h5, "r") as f:
         g = f["mixer"]
         t, xi, lacey = g["time"][:], g["mixing_index"][:], g["lacey_index"][:]
         r_vessel, centre = g.attrs["vessel_radius"], np.asarray(g.attrs["axis_center"])
+        d = float(g.attrs["solid_diameter"])
+        start = scene["mixer"]["start_time"]
+        late = t >= start + 2.0 / 3.0 * (t[-1] - start)
         liquid = g["liquid_position"][-1]
+        in_bed = [liquid_in_bed(g["solid_position"][k], g["liquid_position"][k], d) for k in np.flatnonzero(late)]
+        support = float("nan")
+        if "force_budget" in g and g["force_budget"].shape[0] == len(t):
+            budget = g["force_budget"][late]               # (frames, bins, 4)
+            lower = budget[:, : budget.shape[1] // 2, 3]
+            support = float(np.nanmean(lower)) if np.isfinite(lower).any() else float("nan")
         wall = float(f.attrs.get("wall_time_s", np.nan))
-    start = scene["mixer"]["start_time"]
-    late = t >= start + 2.0 / 3.0 * (t[-1] - start)
     r = np.hypot(liquid[:, 0] - centre[0], liquid[:, 1] - centre[1])
     return {"late_mixing_index": float(np.nanmean(xi[late])), "final_mixing_index": float(xi[-1]),
             "final_lacey_index": float(lacey[-1]), "liquid_at_rim": float(np.mean(r > 0.8 * r_vessel)),
-            "end_time": float(t[-1]), "wall_time_s": wall}
+            "liquid_in_bed": float(np.mean(in_bed)) if in_bed else float("nan"),
+            "liquid_support_lower_bed": support, "end_time": float(t[-1]), "wall_time_s": wall}
+
+
+def liquid_in_bed(solids: np.ndarray, liquid: np.ndarray, diameter: float, threshold: float = 0.3) -> float:
+    """Share of the liquid particles inside the bed: where the solid fraction counted from the solid
+    centres within 2 d (their volume over that sphere's) is at least `threshold`: inside a settled bed
+    ~0.6, at its surface ~0.3, one diameter above it ~0.1 (geometry of the 2 d sphere's cap)."""
+    if len(liquid) == 0 or len(solids) == 0:
+        return float("nan")
+    from scipy.spatial import cKDTree
+    radius = 2.0 * diameter
+    counts = np.array([len(n) for n in cKDTree(solids).query_ball_point(liquid, radius)])
+    phi = counts * (diameter / (2 * radius)) ** 3
+    return float(np.mean(phi >= threshold))
 
 
 def check_trend(values: list[float], metrics: list[float], expect: str, scatter: float) -> tuple[bool, str]:
@@ -93,13 +117,13 @@ def check_trend(values: list[float], metrics: list[float], expect: str, scatter:
     return bool(ok), "metric by increasing parameter: " + ", ".join(f"{v:.3g}" for v in m)
 
 
-def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: float | None) -> dict:
+def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: float | None, dem: str = "yade") -> dict:
     h5 = out_dir / f"{case['case']}.h5"
     status = case_status(h5)
     if status == "completed":
         log(f"{case['case']}: already completed, kept")
         return {"case": case["case"], "status": "completed", "reused": True}
-    args = [sys.executable, "-m", "sphdem", "mixer", str(scene_path), "--out", str(h5), "--no-plots"]
+    args = [sys.executable, "-m", "sphdem", "mixer", str(scene_path), "--out", str(h5), "--no-plots", "--dem", dem]
     for key, value in {**sets, **case["sets"]}.items():
         args += ["--set", f"{key}={json.dumps(value)}"]
     if timeout:
@@ -107,7 +131,7 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
     # An interrupted case that wrote coupled checkpoints (--set output.checkpoint_interval=...) goes on
     # from the newest pair instead of starting over.
     found = coupled_checkpoint.existing(h5)
-    resume = status == "running" and bool(set(found["liquid"]) & set(found["dem"]))
+    resume = dem == "yade" and status == "running" and bool(set(found["liquid"]) & set(found["dem"]))
     if resume:
         args.append("--restart")
     log(f"{case['case']}: {'resuming from its checkpoint' if resume else 'running'} "
@@ -121,7 +145,7 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
 
 
 def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, extra_sets: dict | None = None,
-              timeout: float | None = None) -> int:
+              timeout: float | None = None, dem: str = "yade") -> int:
     from sphdem.mixer.experiment import fill_key, prepare_packing
     study_dir = Path(study_dir).resolve()
     spec = json.loads((study_dir / "study.json").read_text())
@@ -129,10 +153,10 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
     scene_path = (study_dir / spec["paper_scene" if size == "paper" else "scene"]).resolve()
     base_sets = dict(spec.get("reduced", {})) if size == "reduced" else {}
     base_sets.update(extra_sets or {})
-    out_dir = study_dir / "results" / size
+    out_dir = study_dir / "results" / (size if dem == "yade" else f"{size}_{dem}")
     out_dir.mkdir(parents=True, exist_ok=True)
     jobs = jobs or max(1, (os.cpu_count() or 2) // 2)
-    log(f"{spec['title']}: {len(cases)} cases, size {size}, {jobs} at a time -> {out_dir}")
+    log(f"{spec['title']}: {len(cases)} cases, size {size}, DEM {dem}, {jobs} at a time -> {out_dir}")
     # One settled bed per distinct set of fill parameters, made before the cases start (no races).
     scenes = {}
     for case in cases:
@@ -143,9 +167,9 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
         prepare_packing(scene_path, sets, packing)
         scenes[case["case"]] = scene
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout), cases))
+        results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout, dem), cases))
     done = [(c, r) for c, r in zip(cases, results) if r["status"] == "completed"]
-    summary = {"title": spec["title"], "size": size, "scene": str(scene_path), "base_overrides": base_sets,
+    summary = {"title": spec["title"], "size": size, "dem": dem, "scene": str(scene_path), "base_overrides": base_sets,
                "cases": []}
     for case, result in zip(cases, results):
         entry = {**result, "overrides": case["sets"]}

@@ -29,6 +29,10 @@ from sphdem.output import append_row
 
 
 COUPLING_STATS = ("sphere_solid_fraction", "drag_ratio", "lambda_equivalent", "liquid_solid_fraction")
+# The vertical force budget by height: BUDGET_BINS equal layers from the floor to the top of the bed
+# (highest solid centre + d) at each frame, per layer [height of its middle [m], solids, liquid particles,
+# sum of the liquid's vertical force on its solids / sum of their weight] (1: the liquid carries them).
+BUDGET_BINS = 8
 
 
 def blade_walls(scene: dict) -> list:
@@ -78,6 +82,7 @@ class MixerFluidSide:
             g.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8")
         for name in COUPLING_STATS:
             g.create_dataset(name, shape=(0, 3), maxshape=(None, 3), dtype="f8")
+        g.create_dataset("force_budget", shape=(0, BUDGET_BINS, 4), maxshape=(None, BUDGET_BINS, 4), dtype="f8")
         g.create_dataset("solid_position", shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4",
                          chunks=(1, n, 3), compression="gzip", compression_opts=1)
         g.create_dataset("liquid_position", shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
@@ -115,4 +120,22 @@ class MixerFluidSide:
                 values = np.asarray(stats.get(name, ()), float)
                 values = values[np.isfinite(values)]
                 append_row(self.group[name], np.percentile(values, [10, 50, 90]) if len(values) else np.full(3, np.nan))
+        if "force_budget" in self.group:
+            append_row(self.group["force_budget"], self.force_budget(solids, liquid, stats.get("budget")))
         self.last_index = xi
+
+    def force_budget(self, solids: np.ndarray, liquid: np.ndarray, budget) -> np.ndarray:
+        """(BUDGET_BINS, 4): see BUDGET_BINS. The liquid-force column is NaN without a budget from the coupling."""
+        top = float(solids[:, 2].max()) + self.m["solid_diameter"] if len(solids) else self.geo.floor_z + 1.0
+        edges = np.linspace(self.geo.floor_z, top, BUDGET_BINS + 1)
+        out = np.full((BUDGET_BINS, 4), np.nan)
+        out[:, 0] = 0.5 * (edges[1:] + edges[:-1])
+        out[:, 1] = np.histogram(solids[:, 2], edges)[0]
+        out[:, 2] = np.histogram(liquid[:, 2], edges)[0] if len(liquid) else 0
+        if budget is not None and len(budget) == len(solids):
+            layer = np.clip(np.searchsorted(edges, budget[:, 0]) - 1, 0, BUDGET_BINS - 1)
+            force = np.bincount(layer, budget[:, 1], BUDGET_BINS)
+            weight = np.bincount(layer, -budget[:, 2], BUDGET_BINS)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[:, 3] = np.where(weight > 0, force / weight, np.nan)
+        return out
