@@ -112,12 +112,13 @@ PYBIND11_MODULE(_liggghts, m) {
 
   m.def("set_liquid_factory",
         [](py::function factory) {
-          // The factory returns a Python callable exchange(bodies (n, 7), advance, dt) -> forces (n, 3).
+          // The factory returns a Python callable exchange(bodies (n, 10), advance, dt) -> forces (n, 3):
+          // x y z vx vy vz radius and the DEM's own force on the atom this step (fx fy fz) [SI].
           lg::set_liquid_factory([factory](const std::string& id, const std::vector<std::string>& args) {
             py::object exchange = factory(id, args);
             return lg::Exchange([exchange](const double* bodies, int n, bool advance, double dt, double* forces) {
               // A copy (no base object): the fix reuses its buffer, and the liquid keeps the array.
-              py::array_t<double> spheres({py::ssize_t(n), py::ssize_t(7)}, bodies);
+              py::array_t<double> spheres({py::ssize_t(n), py::ssize_t(10)}, bodies);
               Array result = exchange(spheres, advance, dt);
               if (result.ndim() != 2 || result.shape(0) != n || result.shape(1) != 3)
                 throw std::runtime_error("the liquid's exchange must return an (n, 3) array of forces [N]");

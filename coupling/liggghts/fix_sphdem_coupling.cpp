@@ -13,8 +13,8 @@
 namespace sphdem::liggghts {
 namespace {
 
-constexpr int kPacked = 8;  // tag x y z vx vy vz radius
-constexpr int kBody = 7;    // x y z vx vy vz radius
+constexpr int kPacked = 11;  // tag x y z vx vy vz radius fx fy fz
+constexpr int kBody = 10;    // x y z vx vy vz radius fx fy fz
 
 LiquidFactory& factory() {
   static LiquidFactory f;
@@ -93,6 +93,7 @@ void FixSphdemCoupling::exchange(bool advance) {
   double** x = atom->x;
   double** v = atom->v;
   const double* radius = atom->radius;
+  double** f_now = atom->f;
   local_.clear();
   for (int i = 0; i < nlocal; ++i)
     if (mask[i] & groupbit) local_.push_back(i);
@@ -104,6 +105,10 @@ void FixSphdemCoupling::exchange(bool advance) {
     p[1] = x[i][0], p[2] = x[i][1], p[3] = x[i][2];
     p[4] = v[i][0], p[5] = v[i][1], p[6] = v[i][2];
     p[7] = radius[i];
+    // The force on the atom so far this step [N]: contacts, walls and gravity (the fixes defined before
+    // this one, as run.py's script orders them). The liquid's drag relaxation takes it as the DEM's other
+    // forces of the step: exact, where the YADE backend only knows the weight.
+    p[8] = f_now[i][0], p[9] = f_now[i][1], p[10] = f_now[i][2];
   }
   const int mine = int(packed_.size());
   counts_.assign(ranks_, 0);

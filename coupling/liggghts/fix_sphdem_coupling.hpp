@@ -26,7 +26,8 @@
 
 namespace sphdem::liggghts {
 
-// bodies: n rows of x y z vx vy vz radius [m, m/s, m] in ascending tag order; forces: n rows Fx Fy Fz [N]
+// bodies: n rows of x y z vx vy vz radius [m, m/s, m] and the force on the atom so far this step (fx fy fz
+// [N]: contacts, walls, gravity) in ascending tag order; forces: n rows Fx Fy Fz [N]
 // to fill. advance = false at the set-up of a run: the liquid returns the forces of its current state
 // without stepping (LIGGGHTS recomputes all forces at set-up); true: advance the liquid by dt [s] first.
 using Exchange = std::function<void(const double* bodies, int n, bool advance, double dt, double* forces)>;

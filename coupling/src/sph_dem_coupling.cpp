@@ -600,17 +600,27 @@ void SphDemCoupling::balance_uniform_pressure(const ParticleArrays& p, double* a
   }
 }
 
+// Phi_i: finite_volume, sum_s B_is, the share of particle i's kernel volume the spheres fill: the solid
+// fraction itself, whatever the amount of liquid around (for a liquid that fills the pores it equals
+// eq 20's solid part / (liquid part + solid part); in a partly wetted bed, where a few liquid particles
+// sit in pores that are mostly empty, eq 20 tends to 1 as the liquid thins, and the Kozeny-Carman drag with
+// it to infinity). point: eq 20.
 void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
   reset_solid_fraction(p.count);
   find_pairs(p);
+  const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
   const std::size_t nt = touched_.size();
   const double* m = rho_eq_.data();
 #pragma omp parallel for schedule(static) if (nt > 1024)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
-    double solid = 0.0;
-    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) solid += m[pair_sphere_[k]] * pair_w_[k];
-    phi_[i] = coupling::solid_fraction(density[i], solid);  // eq 20: liquid part = the core's summation
+    double solid = 0.0, filled = 0.0;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      solid += m[pair_sphere_[k]] * pair_w_[k];
+      filled += pair_w_[k];
+    }
+    phi_[i] = finite_volume ? std::min(filled, max_solid_fraction)
+                            : coupling::solid_fraction(density[i], solid);  // eq 20: liquid part = the core's summation
     density[i] += solid;                                    // eq 15 (finite_volume: rho_eq B)
   }
 }
@@ -628,11 +638,14 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     const std::size_t nt = touched_.size();
 #pragma omp parallel for schedule(static) if (nt > 1024)
     for (std::size_t t = 0; t < nt; ++t) {
-      double solid = 0.0;
-      for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k)
+      double solid = 0.0, filled = 0.0;
+      for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
         solid += rho_eq_[pair_sphere_[k]] * pair_w_[k];
+        filled += pair_w_[k];
+      }
       const std::size_t i = touched_[t];
-      phi_[i] = coupling::solid_fraction(p.density[i] - solid, solid);
+      phi_[i] = params_.sphere_model == SphereModel::finite_volume ? std::min(filled, max_solid_fraction)
+                                                                   : coupling::solid_fraction(p.density[i] - solid, solid);
     }
   }
 

@@ -71,6 +71,7 @@ class CoupledLiquid:
         self.snap_dt = scene["output"]["snapshot_interval"]
         self.next_series = self.next_snap = 0.0
         self.bodies = self.forces = self.recorder = None
+        self.dem_forces = None  # the DEM's own forces on the spheres this step, when the backend hands them [N]
         self.n_sub = 1
         self.logged_sub = (0, "")  # (sub-steps per DEM step, bound) last written to the log
         self._init_reach()
@@ -84,9 +85,11 @@ class CoupledLiquid:
         if saved:
             self._restore(*saved)
 
-    def start(self, bodies: np.ndarray) -> np.ndarray:
-        """The first spheres (no step): liquid rates with them, and the forces on them."""
+    def start(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
+        """The first spheres (no step): liquid rates with them, and the forces on them. dem_forces: see
+        finish()."""
         self.bodies = np.array(bodies, dtype=float)
+        self.dem_forces = None if dem_forces is None else np.array(dem_forces, dtype=float)
         self._set_masses(self.bodies)
         self._set_spheres(self.bodies)
         self.sim.refresh_rates()
@@ -119,14 +122,21 @@ class CoupledLiquid:
         return out
 
     def _other_forces(self, bodies: np.ndarray) -> np.ndarray:
-        """The DEM's forces on each sphere besides the liquid's that the relaxation of the drag includes [N]:
-        the weight M g, known exactly. Contacts are left out: reconstructed from the DEM's last step
+        """The DEM's forces on each sphere besides the liquid's that the relaxation of the drag includes [N].
+
+        LIGGGHTS hands them exactly (`dem_forces` of finish(): contacts, walls and gravity of the step, from
+        the fix). Without them (YADE: FoamCoupling sends positions and velocities only) the weight M g,
+        known exactly; the contacts are then left out: reconstructed from the DEM's last step
         (M (v_new - v_old) / dt minus the liquid force it was handed) they would make a resting bed's
         contacts carry its whole weight and drag, but a blade hitting spheres in a strongly coupled liquid
         then hands its impact, through (1 - phi), to the few light liquid particles around each sphere
         within one step, and the liquid blew up (measured: the soft-contact tiny mixer, 31 m/s at 0.02 s).
         So for a sphere with K dt / M >~ 1 the DEM sees its contact forces scaled by phi (as an inertia
-        M / phi for the contacts), and the liquid carries the weight that the contacts do not."""
+        M / phi for the contacts), and the liquid carries the weight that the contacts do not: in a resting
+        bed with liquid in its pores that is most of the bed's weight (docs/coupling.md)."""
+        forces = getattr(self, "dem_forces", None)
+        if forces is not None and forces.shape == (len(bodies), 3):
+            return forces
         return self.sphere_weight
 
     def _set_masses(self, bodies: np.ndarray) -> None:
@@ -229,10 +239,11 @@ class CoupledLiquid:
         self.last_tau = remaining
         self._begin_substep(remaining)
 
-    def finish(self, bodies: np.ndarray) -> np.ndarray:
+    def finish(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
         # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
         # step, which the next begin() may move kinematically.
         self.bodies = np.asarray(bodies, dtype=float)
+        self.dem_forces = None if dem_forces is None else np.asarray(dem_forces, dtype=float)
         self._set_spheres(self.bodies)
         self.sim.end_step()
         self.substeps_total += self.n_sub
@@ -246,9 +257,9 @@ class CoupledLiquid:
         self._progress()
         return forces
 
-    def step(self, bodies: np.ndarray, dem_dt: float) -> np.ndarray:
+    def step(self, bodies: np.ndarray, dem_dt: float, dem_forces: np.ndarray | None = None) -> np.ndarray:
         self.begin(dem_dt)
-        return self.finish(bodies)
+        return self.finish(bodies, dem_forces)
 
     def end_without_spheres(self) -> None:
         """The DEM ended after begin(): finish the begun step with the last sphere states."""

@@ -6,7 +6,8 @@
 // Per step, at the positions of the core's compute_rates():
 //  add_density      eq 15: rho_i += sum_s m_s W(|x_i - X_s|), m_s = rho_l0 (4/3) pi R_s^3 (liquid mass of
 //                   the sphere's volume), and eq 20: Phi_i = solid part / (liquid part + solid part), the
-//                   liquid part being the density the core summed.
+//                   liquid part being the density the core summed. finite_volume (default): rho_l0 B_is
+//                   instead of m_s W_is, and Phi_i = sum_s B_is (the solid share of the kernel volume).
 //  add_acceleration each sphere's pressure P_s is the Shepard average sum_i P_i W_is / sum_i W_is of its
 //                   liquid neighbours (so a sphere in still liquid carries the hydrostatic pressure at
 //                   its centre), rho_s the inverse Tait law of P_s; a sphere without liquid neighbours

@@ -70,17 +70,19 @@ class LiquidOfFix:
         self.next_overlap = 0.0
         self.started = False
 
-    def exchange(self, bodies: np.ndarray, advance: bool, dt: float) -> np.ndarray:
+    def exchange(self, rows: np.ndarray, advance: bool, dt: float) -> np.ndarray:
+        """rows (n, 10): x y z vx vy vz radius and the DEM's own force on the atom this step [SI]."""
+        bodies, dem_forces = rows[:, :7], rows[:, 7:10]
         if not self.started:
             self.started = True
-            return self.liquid.start(bodies)
+            return self.liquid.start(bodies, dem_forces)
         if not advance:  # a new `run` command: same state, same forces
             if len(self.liquid.forces) != len(bodies):
                 raise ValueError(f"fix {self.fix_id} sphdem/coupling: the group has {len(bodies)} atoms now, "
                                  f"{len(self.liquid.forces)} when the liquid started; atoms may not be added or "
                                  "removed between runs of a coupled script")
             return self.liquid.forces
-        forces = self.liquid.step(bodies, dt)
+        forces = self.liquid.step(bodies, dt, dem_forces)
         t = self.liquid.sim.time
         if self.geo is not None and t >= self.next_overlap:
             start = time.perf_counter()

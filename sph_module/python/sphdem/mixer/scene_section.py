@@ -42,6 +42,10 @@ MIXER_SCHEMA = {
                              "skips their rotation"),
     "liquid_content": (0.094, "liquid volume / (liquid + solid volume) [-]; Table 4's 1060 liquid with "
                               "19,440 solids is 0.094"),
+    "liquid_placement": ("on_top", "'on_top': the liquid is generated on top of the settled bed (the paper, sec 4.1); "
+                                   "'in_bed': spread through the bed's pores (a pre-wetted bed). A viscous liquid "
+                                   "on top enters the bed at Darcy's q = k g / nu, ~1e-4 m/s at nu = 0.04 m^2/s "
+                                   "with 20 mm solids, so over a few seconds it stays on top (docs/mixer.md)"),
     "fill_spacing": (1.15, "solids are generated on a lattice of this spacing / d before they settle"),
     "fill_jitter": (0.05, "random offset of each generated solid, fraction of d"),
     "fill_damping": (0.3, "YADE NewtonIntegrator damping while the bed settles (fill only)"),
@@ -76,6 +80,8 @@ def mixer_defaults(section: dict) -> dict:
             raise SceneError(f"mixer.{key} = {m[key]!r}: must be a positive integer")
     if m["vessel_segments"] < 12:
         raise SceneError("mixer.vessel_segments must be >= 12")
+    if m["liquid_placement"] not in ("on_top", "in_bed"):
+        raise SceneError(f"mixer.liquid_placement = {m['liquid_placement']!r}: must be 'on_top' or 'in_bed'")
     if not 0 <= m["liquid_content"] < 1:
         raise SceneError(f"mixer.liquid_content = {m['liquid_content']}: must be in [0, 1)")
     if len(m["axis_center"]) != 2:
@@ -166,8 +172,23 @@ def expand(raw: dict) -> dict:
         raise SceneError(f"mixer.liquid_content = {m['liquid_content']} gives no liquid particle of spacing {dx} m "
                          "(a dry mixer needs no liquid side and is not supported yet)")
     per_layer = math.pi * (r - 0.5 * dx) ** 2 / dx ** 2
-    layers = max(1, math.ceil(1.05 * count / per_layer))
-    liq["regions"] = [{"cylinder": {"center": [cx, cy, bed_top + 0.5 * dx * 1.01], "axis": [0, 0, 1],
+    if m["liquid_placement"] == "in_bed":
+        # The liquid particles are drawn at random from the lattice points of the bed's whole height (count
+        # of them, liquid.count below), so they start spread through its pores at the liquid content's
+        # saturation; the finite-volume spheres push them off the solids within the first steps.
+        layers = max(1, math.floor(bed_height / dx))
+        if layers * per_layer < count:
+            raise SceneError(f"mixer.liquid_content = {m['liquid_content']}: {count} liquid particles do not fit "
+                             f"the bed's {int(layers * per_layer)} lattice points (mixer.liquid_placement = 'in_bed')")
+        bottom = m["floor_z"] + 0.5 * dx * 1.01
+        # In the pores each liquid particle shares the Kozeny-Carman drag of several solids: its explicit
+        # drag bound is ~50x below the DEM step (measured at nu = 0.2 m^2/s), so the drag is integrated
+        # implicitly unless the scene says otherwise.
+        liq.setdefault("viscosity_solver", "implicit")
+    else:
+        layers = max(1, math.ceil(1.05 * count / per_layer))
+        bottom = bed_top + 0.5 * dx * 1.01
+    liq["regions"] = [{"cylinder": {"center": [cx, cy, bottom], "axis": [0, 0, 1],
                                     "radius": r - 0.5 * dx, "length": layers * dx}}]
     liq["count"] = count
     liq["count_seed"] = m["seed"]
