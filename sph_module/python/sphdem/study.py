@@ -162,9 +162,11 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
     for case in cases:
         sets = {**base_sets, **case["sets"]}
         scene = scene_mod.load(scene_path, sets)
-        packing = REPO / "studies" / "results" / "packings" / f"packing_{fill_key(scene)}.npz"
+        # Filled by the cases' own DEM backend: a bed of the other one has another key, and every case
+        # would refill it, two at a time, into the same file.
+        packing = REPO / "studies" / "results" / "packings" / f"packing_{fill_key(scene, dem)}.npz"
         case["sets"] = {**case["sets"], "mixer.packing_file": str(packing)}
-        prepare_packing(scene_path, sets, packing)
+        prepare_packing(scene_path, sets, packing, dem)
         scenes[case["case"]] = scene
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout, dem), cases))

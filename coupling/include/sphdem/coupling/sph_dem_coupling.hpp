@@ -13,6 +13,10 @@
 //                   its centre), rho_s the inverse Tait law of P_s; a sphere without liquid neighbours
 //                   has P_s = 0, rho_s = rho_l0 and feels no force. For each liquid-sphere pair within 2h:
 //                     pressure, eq 6:  a_i += -m_s (P_i/rho_i^2 + P_s/rho_s^2) grad_i W_is
+//                   finite_volume (default): W_is -> B_is / V (sphere_volume_kernel.hpp), pairs within
+//                   R + 2h, P_s and the gradient G_s from a weighted linear fit, the slope term
+//                   -(1/rho_l0) T(d) G_s added to the pair, and the sphere's share of the uniform part
+//                   handed back to the liquid (balance_uniform_pressure): buoyancy rho_l g V at any R / h.
 //                     drag:            a_i += -gamma_is (u_i - U_s), gamma_is >= 0 [1/s], by the drag law:
 //                       "kozeny_carman" (default, darcy.hpp): each sphere has the drag coefficient
 //                         K_s = 6 pi rho_l nu R (1 - Phi_s) F_hat(Phi_s): Stokes for a lone sphere,

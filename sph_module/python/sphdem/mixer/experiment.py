@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -65,8 +66,11 @@ def run_fill(resolved_scene: Path, packing: Path, key: str, threads: int) -> Non
 def stamp_fill_key(packing: Path, key: str) -> None:
     """Records the fill parameters' key in the packing, so a later run knows whether it may reuse it."""
     with np.load(packing) as data:
-        arrays = {k: data[k] for k in data.files}
-    np.savez(packing, **arrays, fill_key=key)
+        arrays = {k: data[k] for k in data.files if k != "fill_key"}
+    # Written beside it and renamed, so a run reading the bed at the same moment sees the old or the new file.
+    tmp = packing.with_name(packing.stem + ".stamp.tmp.npz")
+    np.savez(tmp, **arrays, fill_key=key)
+    os.replace(tmp, packing)
 
 
 def record_dem_statistics(out: Path) -> dict:
