@@ -138,7 +138,6 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   const bool same_radii = radius_.size() == count && kernel_of_.size() == count &&
                           std::equal(radius_.begin(), radius_.end(), radius);
   radius_.assign(radius, radius + count);
-  rho_eq_.assign(count, params_.liquid_rest_density);
   sphere_gradient_.assign(3 * count, 0.0);
   for (std::size_t s = 0; s < count; ++s) domain_.wrap(&position_[3 * s]);
   if (!same_radii) assign_volume_kernels();
@@ -555,7 +554,7 @@ void SphDemCoupling::fit_sphere_pressures(const ParticleArrays& p) {
 // finite_volume, after the pressure pairs: the sphere keeps only the part of its pressure force that a
 // non-uniform pressure makes. The symmetric pair form (P_i/rho_i^2 + P_s/rho_s^2) grad B is what keeps
 // the liquid out of the ball, but summed over a discrete liquid its uniform part,
-//   F_uniform = sum_i m_i rho_eq P_s (1/rho_i^2 + 1/rho_s^2) grad_i B_is,
+//   F_uniform = sum_i m_i rho_l0 P_s (1/rho_i^2 + 1/rho_s^2) grad_i B_is,
 // vanishes only if the liquid sits isotropically around the sphere; P_s ~ rho g depth is large against
 // rho g R, so a slight anisotropy of the liquid next to the ball gave a force of several % of rho g V that
 // grew with depth (measured: -7.5 % of the buoyancy at R = dx, 0.15 m deep; zero in the continuum). The
@@ -566,6 +565,7 @@ void SphDemCoupling::fit_sphere_pressures(const ParticleArrays& p) {
 void SphDemCoupling::balance_uniform_pressure(const ParticleArrays& p, double* acc) {
   const std::size_t ns = radius_.size();
   const double* x = p.position.data();
+  const double rho0 = params_.liquid_rest_density;
   std::vector<double> per_mass(3 * ns, 0.0);  // F_uniform / sum_i m_i B_is [N/kg]
 #pragma omp parallel for schedule(static) if (pair_sphere_.size() > 4096)
   for (std::size_t s = 0; s < ns; ++s) {
@@ -576,7 +576,7 @@ void SphDemCoupling::balance_uniform_pressure(const ParticleArrays& p, double* a
       const std::size_t i = pair_liquid_[k];
       const double rho_i = p.density[i];
       // the sphere's side of the uniform part: -m_i x (its contribution to a_i)
-      const double c = p.mass[i] * rho_eq_[s] * ps * (1.0 / (rho_i * rho_i) + 1.0 / (rs * rs)) * pair_f_[k];
+      const double c = p.mass[i] * rho0 * ps * (1.0 / (rho_i * rho_i) + 1.0 / (rs * rs)) * pair_f_[k];
       for (int a = 0; a < 3; ++a) f[a] += c * domain_.separation(a, x[3 * i + a] - position_[3 * s + a]);
       mass_weight += p.mass[i] * pair_w_[k];
     }
@@ -610,18 +610,16 @@ void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
   find_pairs(p);
   const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
   const std::size_t nt = touched_.size();
-  const double* m = rho_eq_.data();
+  const double rho0 = params_.liquid_rest_density;
 #pragma omp parallel for schedule(static) if (nt > 1024)
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t i = touched_[t];
-    double solid = 0.0, filled = 0.0;
-    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
-      solid += m[pair_sphere_[k]] * pair_w_[k];
-      filled += pair_w_[k];
-    }
+    double filled = 0.0;  // sum_s B_is (point: sum_s V_s W_is)
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) filled += pair_w_[k];
+    const double solid = rho0 * filled;
     phi_[i] = finite_volume ? std::min(filled, max_solid_fraction)
                             : coupling::solid_fraction(density[i], solid);  // eq 20: liquid part = the core's summation
-    density[i] += solid;                                    // eq 15 (finite_volume: rho_eq B)
+    density[i] += solid;                                    // eq 15 (finite_volume: rho_l0 B)
   }
 }
 
@@ -638,11 +636,9 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     const std::size_t nt = touched_.size();
 #pragma omp parallel for schedule(static) if (nt > 1024)
     for (std::size_t t = 0; t < nt; ++t) {
-      double solid = 0.0, filled = 0.0;
-      for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
-        solid += rho_eq_[pair_sphere_[k]] * pair_w_[k];
-        filled += pair_w_[k];
-      }
+      double filled = 0.0;
+      for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) filled += pair_w_[k];
+      const double solid = params_.liquid_rest_density * filled;
       const std::size_t i = touched_[t];
       phi_[i] = params_.sphere_model == SphereModel::finite_volume ? std::min(filled, max_solid_fraction)
                                                                    : coupling::solid_fraction(p.density[i] - solid, solid);
@@ -698,14 +694,14 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
     double sum_a[3] = {0, 0, 0};
     for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
       const std::int32_t s = pair_sphere_[k];
-      const double F = pair_f_[k], ms = rho_eq_[s];  // ms F = m_s (dW/dr)/r (point) or rho_eq (dB/dr)/r
+      const double F = pair_f_[k], ms = params_.liquid_rest_density;  // ms F = m_s (dW/dr)/r (point) or rho_l0 (dB/dr)/r
       double d[3], r2 = 0.0;
       for (int a = 0; a < 3; ++a) {
         d[a] = domain_.separation(a, xi[a] - position_[3 * s + a]);
         r2 += d[a] * d[a];
       }
       const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
-      // finite_volume: the slope of the pressure inside the ball, -(1/rho_eq) T(d) G_s (sphere_volume_kernel.hpp)
+      // finite_volume: the slope of the pressure inside the ball, -(1/rho_l0) T(d) G_s (sphere_volume_kernel.hpp)
       double slope[3] = {0, 0, 0};
       if (finite_volume) {
         const double* G = &sphere_gradient_[3 * s];

@@ -181,12 +181,12 @@ class SphDemCoupling : public ExternalTerm {
   TaitEquationOfState eos_;
   double support2_;
 
-  // Spheres (positions wrapped on periodic axes) and the density rho_eq = rho_l0 that multiplies their
-  // kernel weight in eq 15 and eq 6 (the sphere stands for the liquid its volume holds at rest density;
-  // in a column compressed by delta rho / rho -- <= 1 % by WCSPH's design -- its buoyancy is short by the
-  // same fraction: measured -0.6 % at 0.24 m depth, c0 = 20 m/s. Taking rho_eq from the previous step's
-  // pressures removed that, but made every evaluation depend on the last one's pressures: not kept).
-  std::vector<double> position_, velocity_, radius_, rho_eq_, dem_mass_;
+  // Spheres (positions wrapped on periodic axes). Their kernel weight enters eq 15 and eq 6 times rho_l0:
+  // the sphere stands for the liquid its volume holds at rest density; in a column compressed by
+  // delta rho / rho (<= 1 % by WCSPH's design) its buoyancy is short by the same fraction: measured -0.6 %
+  // at 0.24 m depth, c0 = 20 m/s. Taking the density from the previous step's pressures removed that, but
+  // made every evaluation depend on the last one's pressures: not kept.
+  std::vector<double> position_, velocity_, radius_, dem_mass_;
   std::vector<double> sphere_gradient_;          // G_s [Pa/m], 3 per sphere
   // finite_volume: one tabulated kernel per distinct radius (radii equal to 1e-4 share one), and the
   // index of each sphere's.
