@@ -498,12 +498,6 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
   for (std::size_t k = 0; k < np; ++k) sphere_pair_[cursor[pair_sphere_[k]]++] = std::int64_t(k);
 }
 
-double SphDemCoupling::liquid_density_at(double pressure) const {
-  if (params_.clamp_negative_pressure) pressure = std::max(pressure, 0.0);
-  // Liquid pressures are >= -B (Tait), so is their average: the base stays > 0; guard round-off.
-  return params_.liquid_rest_density * std::pow(std::max(pressure / eos_.stiffness() + 1.0, 1e-12), 1.0 / eos_.gamma);
-}
-
 // P_s and, for finite_volume, G_s: the liquid's pressure continued into the sphere. point: the Shepard
 // average sum_i P_i W_is / sum_i W_is (G_s = 0). finite_volume: the linear fit P_i ~ P_s + G_s . d_is,
 // least squares weighted by (m_i / rho_i) B_is, exact for a hydrostatic (linear) field whatever the
@@ -546,7 +540,9 @@ void SphDemCoupling::fit_sphere_pressures(const ParticleArrays& p) {
     }
     if (params_.clamp_negative_pressure) ps = std::max(ps, 0.0);
     sphere_pressure_[s] = ps;
-    sphere_density_[s] = sum_w > 0.0 ? liquid_density_at(ps) : params_.liquid_rest_density;
+    // The core's inverse Tait law; liquid pressures are >= -B, so is their fit up to round-off: guard the base.
+    sphere_density_[s] = sum_w > 0.0 ? eos_.density(std::max(ps, eos_.stiffness() * (1e-12 - 1.0)))
+                                     : params_.liquid_rest_density;
     for (int a = 0; a < 3; ++a) sphere_gradient_[3 * s + a] = g[a];
   }
 }

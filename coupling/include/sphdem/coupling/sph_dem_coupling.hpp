@@ -166,7 +166,6 @@ class SphDemCoupling : public ExternalTerm {
   };
 
   void assign_volume_kernels();
-  double liquid_density_at(double pressure) const;  // inverse Tait, with the liquid's clamp [kg/m^3]
   void fit_sphere_pressures(const ParticleArrays& particles);
   void balance_uniform_pressure(const ParticleArrays& particles, double* acceleration);
   void build_grid();
