@@ -168,3 +168,18 @@ def test_fill_generates_non_overlapping_segregated_solids_clear_of_the_blades():
     assert 0.4 < species.mean() < 0.6
     with pytest.raises(scene_mod.SceneError, match="only .* solids fit"):
         fill_positions(mixer_defaults({"solid_diameter": 0.02, "solid_count": 40000}), geo)
+
+
+def test_a_study_runs_a_named_subset_of_its_cases():
+    """sphdem study --cases: the named rows in the table's order; unknown names and a replicate without
+    its original are refused by name (the scatter band is measured between the two)."""
+    from sphdem import scene as scene_mod
+    from sphdem.study import read_cases, select_cases
+    cases = read_cases(REPO / "studies" / "mixer_viscosity" / "cases.csv")
+    assert [c["case"] for c in select_cases(cases, ["nu_1", "nu_0.04"])] == ["nu_0.04", "nu_1"]
+    assert select_cases(cases, None) == cases
+    with pytest.raises(scene_mod.SceneError, match="'nu_7'"):
+        select_cases(cases, ["nu_7"])
+    with pytest.raises(scene_mod.SceneError, match="nu_0.2_seed2 needs its original"):
+        select_cases(cases, ["nu_0.2_seed2"])
+    assert len(select_cases(cases, ["nu_0.2", "nu_0.2_seed2"])) == 2

@@ -50,6 +50,23 @@ def read_cases(path: Path) -> list[dict]:
     return cases
 
 
+def select_cases(cases: list[dict], only: list[str] | None) -> list[dict]:
+    """The rows named in `only` (all rows when None), in the table's order. A replicate row needs its
+    original in the selection, since the scatter band is measured between the two."""
+    if not only:
+        return cases
+    names = {c["case"] for c in cases}
+    unknown = [name for name in only if name not in names]
+    if unknown:
+        raise scene_mod.SceneError(f"--cases: no case {', '.join(map(repr, unknown))} in cases.csv "
+                                   f"(cases: {', '.join(sorted(names))})")
+    chosen = [c for c in cases if c["case"] in only]
+    orphans = [c["case"] for c in chosen if c["replicate_of"] and c["replicate_of"] not in only]
+    if orphans:
+        raise scene_mod.SceneError(f"--cases: replicate {', '.join(orphans)} needs its original case selected too")
+    return chosen
+
+
 def case_status(h5: Path) -> str:
     if not h5.exists():
         return "missing"
@@ -145,11 +162,11 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
 
 
 def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, extra_sets: dict | None = None,
-              timeout: float | None = None, dem: str = "yade") -> int:
+              timeout: float | None = None, dem: str = "yade", only: list[str] | None = None) -> int:
     from sphdem.mixer.experiment import fill_key, prepare_packing
     study_dir = Path(study_dir).resolve()
     spec = json.loads((study_dir / "study.json").read_text())
-    cases = read_cases(study_dir / "cases.csv")
+    cases = select_cases(read_cases(study_dir / "cases.csv"), only)
     scene_path = (study_dir / spec["paper_scene" if size == "paper" else "scene"]).resolve()
     base_sets = dict(spec.get("reduced", {})) if size == "reduced" else {}
     base_sets.update(extra_sets or {})
