@@ -9,6 +9,7 @@ add_library(sphdem_core STATIC
   src/stability_check.cpp
   src/simulation.cpp
   src/implicit_viscosity.cpp
+  src/particle_shifting.cpp
 )
 target_include_directories(sphdem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

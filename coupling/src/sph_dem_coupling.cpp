@@ -147,6 +147,7 @@ void SphDemCoupling::set_spheres(const double* position, const double* velocity,
   sphere_relaxation_.assign(count, 1.0);
   sphere_density_.assign(count, params_.liquid_rest_density);
   pairs_valid_ = false;  // cached pairs belong to the previous sphere positions
+  shifting_pairs_current_ = false;
   build_grid();
 }
 
@@ -619,6 +620,23 @@ void SphDemCoupling::add_density(const ParticleArrays& p, double* density) {
   }
 }
 
+void SphDemCoupling::add_shifting_sums(const ParticleArrays& p, double* sums) {
+  // Called by the core right after add_acceleration, at the same positions, so its pairs still hold.
+  if (!shifting_pairs_current_ || pairs_for_count_ != p.count) return;
+  const std::size_t nt = touched_.size();
+  const double* x = p.position.data();
+#pragma omp parallel for schedule(static) if (nt > 1024)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t i = touched_[t];
+    double* out = sums + 4 * i;
+    for (std::int64_t k = touched_start_[t]; k < touched_start_[t + 1]; ++k) {
+      const std::int32_t s = pair_sphere_[k];
+      for (int a = 0; a < 3; ++a) out[a] += pair_f_[k] * domain_.separation(a, x[3 * i + a] - position_[3 * s + a]);
+      out[3] += 3.0 * pair_w_[k];
+    }
+  }
+}
+
 void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvis, double* acc) {
   const std::size_t ns = radius_.size();
   std::fill(force_.begin(), force_.end(), 0.0);
@@ -791,6 +809,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
   explicit_drag_limit_ = max_beta > 0.0 ? 0.5 / max_beta : inf;
   stable_dt_ = implicit_drag_ ? inf : explicit_drag_limit_;
   pairs_valid_ = false;  // the next call at other positions must not reuse these pairs
+  shifting_pairs_current_ = true;  // but add_shifting_sums, at these same positions, may
 }
 
 void SphDemCoupling::add_implicit_drag(const ParticleArrays& p, double* rate, double* target) const {

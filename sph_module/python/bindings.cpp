@@ -114,6 +114,16 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("tolerance", &ImplicitViscositySettings::tolerance, "relative CG residual")
       .def_readwrite("max_iterations", &ImplicitViscositySettings::max_iterations);
 
+  py::class_<ParticleShiftingSettings>(m, "ParticleShiftingSettings")
+      .def(py::init<>())
+      .def_readwrite("enabled", &ParticleShiftingSettings::enabled)
+      .def_readwrite("coefficient", &ParticleShiftingSettings::coefficient, "A in D = A h U dt [-]")
+      .def_readwrite("surface_divergence", &ParticleShiftingSettings::surface_divergence, "div r threshold [-]")
+      .def_readwrite("isolated_divergence", &ParticleShiftingSettings::isolated_divergence, "div r threshold [-]")
+      .def_readwrite("max_shift_fraction", &ParticleShiftingSettings::max_shift_fraction, "of h per step [-]")
+      .def_readwrite("clustering_weight", &ParticleShiftingSettings::clustering_weight, "R of Sun et al. 2017 [-]")
+      .def_readwrite("spacing", &ParticleShiftingSettings::spacing, "dx [m]");
+
   py::class_<SimulationConfig>(m, "SimulationConfig")
       .def(py::init<>())
       .def_readwrite("fluid", &SimulationConfig::fluid)
@@ -125,7 +135,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("time", &SimulationConfig::time)
       .def_readwrite("limits", &SimulationConfig::limits)
       .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = h/4")
-      .def_readwrite("implicit_viscosity", &SimulationConfig::implicit_viscosity);
+      .def_readwrite("implicit_viscosity", &SimulationConfig::implicit_viscosity)
+      .def_readwrite("shifting", &SimulationConfig::shifting);
 
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,
@@ -171,6 +182,12 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("time", &Simulation::time)
       .def_property_readonly("dt", &Simulation::dt)
       .def_property_readonly("step_count", &Simulation::step_count)
+      .def_property_readonly("shifting_sums", [](const Simulation& s) {
+            const auto& v = s.shifting_sums();
+            py::array_t<double> out({py::ssize_t(v.size() / 4), py::ssize_t(4)});
+            std::copy(v.begin(), v.end(), out.mutable_data());
+            return out;
+          }, "particle shifting: grad C [1/m] (3) and div r [-] per particle, a copy (empty: shifting off)")
       .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds(); })
       .def("add_external_term", &Simulation::add_external_term, py::arg("term"),
            py::call_guard<py::gil_scoped_release>(), "attach an ExternalTerm (e.g. SphDemCoupling); recomputes the rates")

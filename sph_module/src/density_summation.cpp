@@ -10,9 +10,9 @@ namespace sphdem {
 
 namespace {
 
-template <bool Periodic>
+template <bool Periodic, bool StoreValue>
 void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
-               const CubicSplineKernel& kernel, ScatterBuffers& scatter, double* grad) {
+               const CubicSplineKernel& kernel, ScatterBuffers& scatter, double* grad, double* value) {
   const double* x = p.position.data();
   const double* m = p.mass.data();
   const auto& off = nl.offsets();
@@ -38,11 +38,13 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         const double r2 = dx * dx + dy * dy + dz * dz;
         if (r2 >= support2) {
           grad[k] = 0.0;
+          if constexpr (StoreValue) value[k] = 0.0;
           continue;
         }
         double W, F;
         kernel.value_and_derivative_over_r(std::sqrt(r2), W, F);
         grad[k] = F;
+        if constexpr (StoreValue) value[k] = W;
         rho_i += m[j] * W;
         if (k < mid[i]) rho[j] += m[i] * W;  // liquid half list: the partner gets its share too
       }
@@ -55,8 +57,9 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
 
 void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
                  const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient,
-                 ScatterBuffers& scatter) {
+                 ScatterBuffers& scatter, std::vector<double>* pair_value) {
   pair_gradient.resize(nl.indices().size());
+  if (pair_value) pair_value->resize(nl.indices().size());
   const double w0 = kernel.value(0.0);
   const std::size_t n = p.count;
   // Liquid entries start from the self term; boundary entries are never written by the pair loop
@@ -66,10 +69,13 @@ void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain&
     if (p.is_fluid(i)) density[i] = p.mass[i] * w0;
   scatter.prepare(density, n, 0.0);
   const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
+  double* value = pair_value ? pair_value->data() : nullptr;
   if (periodic)
-    sum_pairs<true>(p, nl, domain, kernel, scatter, pair_gradient.data());
+    value ? sum_pairs<true, true>(p, nl, domain, kernel, scatter, pair_gradient.data(), value)
+          : sum_pairs<true, false>(p, nl, domain, kernel, scatter, pair_gradient.data(), value);
   else
-    sum_pairs<false>(p, nl, domain, kernel, scatter, pair_gradient.data());
+    value ? sum_pairs<false, true>(p, nl, domain, kernel, scatter, pair_gradient.data(), value)
+          : sum_pairs<false, false>(p, nl, domain, kernel, scatter, pair_gradient.data(), value);
   scatter.reduce_sum();
 }
 

@@ -105,6 +105,7 @@ void Simulation::validate() const {
     throw_parameter("courant", t.courant, "must be in (0, " + std::to_string(t.courant_max) + "] (eq 24)");
   if (t.fixed_dt < 0) throw_parameter("dt", t.fixed_dt, "must be > 0 s, or 0 for automatic");
   if (!(t.max_dt > 0)) throw_parameter("max_dt", t.max_dt, "must be > 0 s");
+  c.shifting.validate();
 }
 
 void Simulation::add_external_term(std::shared_ptr<ExternalTerm> term) {
@@ -127,7 +128,9 @@ void Simulation::compute_rates() {
 
   {
     StageTimer t(stage_seconds_, "density");
-    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_);
+    const bool need_value = c.shifting.enabled && c.shifting.clustering_weight > 0.0;
+    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_,
+                need_value ? &pair_value_ : nullptr);
   }
   {
     StageTimer t(stage_seconds_, "external");
@@ -169,6 +172,13 @@ void Simulation::compute_rates() {
       bounds_.external = dt;
       bounds_.external_name = term->name();
     }
+  }
+
+  if (c.shifting.enabled) {
+    StageTimer t(stage_seconds_, "shifting");
+    sum_shifting_terms(p, neighbours_, c.domain, fluid.kernel(), c.shifting, pair_gradient_.data(),
+                       pair_value_.data(), shifting_sums_);
+    for (auto& term : external_terms_) term->add_shifting_sums(p, shifting_sums_.values.data());
   }
 
   double max_acc2 = 0.0, min_mass = std::numeric_limits<double>::infinity();
@@ -213,6 +223,12 @@ void Simulation::begin_step() {
     StageTimer t(stage_seconds_, "save_state");
     save_state();
   }
+  if (config_.shifting.enabled) {
+    StageTimer t(stage_seconds_, "shifting");
+    shifting_displacements(p, shifting_sums_, config_.shifting, config_.fluid.smoothing_length,
+                           shifting_speed(p), dt, shift_);
+  }
+  const bool shifting = config_.shifting.enabled;
   StageTimer t(stage_seconds_, "integrate");
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -224,6 +240,7 @@ void Simulation::begin_step() {
       for (int k = 0; k < 3; ++k) {
         v[k] += half * a[k];        // kick to v(n+1/2)
         x[k] += dt * v[k];          // drift to x(n+1)
+        if (shifting) x[k] += shift_[3 * i + k];
         u[k] = v[k] + half * a[k];  // v(n+1) estimate for the viscous terms
       }
     } else {

@@ -17,6 +17,10 @@ class ExternalTerm {
   virtual void add_density(const ParticleArrays&, double* /*density*/) {}
   virtual void add_acceleration(const ParticleArrays&, const double* /*viscous_velocity*/,
                                 double* /*acceleration*/) {}
+  // Particle shifting (particle_shifting.hpp): the term's share of each liquid particle's concentration
+  // gradient and divergence of position, 4 values per particle (grad C x, y, z; div r), so that the
+  // liquid is not shifted into the volume the term occupies.
+  virtual void add_shifting_sums(const ParticleArrays&, double* /*sums*/) {}
   virtual double stable_time_step() const { return std::numeric_limits<double>::infinity(); }
 
   // Implicit drag, for a simulation that integrates viscosity implicitly (ImplicitViscositySolver): the

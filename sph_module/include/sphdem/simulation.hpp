@@ -17,6 +17,7 @@
 #include "sphdem/implicit_viscosity.hpp"
 #include "sphdem/neighbour_list.hpp"
 #include "sphdem/particle_arrays.hpp"
+#include "sphdem/particle_shifting.hpp"
 #include "sphdem/stability_check.hpp"
 #include "sphdem/time_step_control.hpp"
 #include "sphdem/wall_contact.hpp"
@@ -36,6 +37,8 @@ struct SimulationConfig {
   double neighbour_skin = -1.0;  // [m]; < 0 means h/4
   // Backward-Euler viscosity and drag (implicit_viscosity.hpp): the viscous and drag step bounds go away.
   ImplicitViscositySettings implicit_viscosity;
+  // Particle shifting in each drift (particle_shifting.hpp); off unless the scene turns it on.
+  ParticleShiftingSettings shifting;
 };
 
 struct Diagnostics {
@@ -88,6 +91,9 @@ class Simulation {
   double dt() const { return dt_; }
   const TimeStepBounds& bounds() const { return bounds_; }
   const NeighbourList& neighbours() const { return neighbours_; }
+  // Particle shifting's grad C [1/m] and div r [-] per particle at the current positions (4 each;
+  // empty with shifting off), for diagnostics and tests.
+  const std::vector<double>& shifting_sums() const { return shifting_sums_.values; }
   // The largest step the current state allows with courant_max, and the bound that sets it.
   double stable_limit(std::string* which = nullptr) const;
   // Accumulated wall time per stage of the step [s], for benchmarks ("where the time goes").
@@ -112,7 +118,10 @@ class Simulation {
   std::vector<double> drag_rate_, drag_target_;
   PairForceWorkspace pair_workspace_;
   std::vector<double> pair_gradient_;    // (dW/dr)/r per neighbour-list entry, this step
+  std::vector<double> pair_value_;       // W per entry (only with shifting's clustering weight)
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
+  ShiftingSums shifting_sums_;           // grad C and div r at the current positions (shifting on)
+  std::vector<double> shift_;            // this drift's shift per particle [m]
   TimeStepBounds bounds_;
   double time_ = 0.0, dt_ = 0.0;
   double step_dt_ = 0.0;  // dt of the step begun by begin_step()

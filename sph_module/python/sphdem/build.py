@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from sphdem import _core
+from sphdem.fill_mass import ring_fill_masses
 from sphdem.scene import SceneError
 from sphdem.wall_particles import dummy_particles, ring_fill
 
@@ -155,7 +156,7 @@ def _outside_solids(points: np.ndarray, scene: dict) -> tuple[np.ndarray, np.nda
     lattices = scene["solids"]["lattices"]
     fraction = np.ones(len(points))
     if not spheres and not lattices:
-        return points, fraction
+        return points, fraction, np.arange(len(points))
     keep = np.ones(len(points), bool)
     dx = scene["liquid"]["particle_spacing"]
     finite_volume = scene["coupling"].get("sphere_model", "finite_volume") != "point"
@@ -176,7 +177,7 @@ def _outside_solids(points: np.ndarray, scene: dict) -> tuple[np.ndarray, np.nda
         index = np.rint((points[touched] - np.array(scene["domain"]["lo"])) / dx - 0.5).astype(np.int64) % 2
         threshold = _DITHER[index[:, 0], index[:, 1], index[:, 2]]
         keep[np.flatnonzero(touched)[1.0 - solid[touched] <= threshold]] = False
-    return points[keep], np.clip(fraction[keep], 0.0, 1.0)
+    return points[keep], np.clip(fraction[keep], 0.0, 1.0), np.flatnonzero(keep)
 
 
 def _cell_fraction_in_sphere(points: np.ndarray, centre: np.ndarray, radius: float, dx: float,
@@ -240,6 +241,7 @@ def make_particles(scene: dict) -> dict:
         if "cylinder" not in region:
             in_region |= _inside_region(candidates, region)
     pieces = [candidates[in_region]]
+    ring_flags = [np.zeros(len(pieces[0]), bool)]
     for region in liq["regions"]:
         if "cylinder" in region:  # on rings, so the liquid fits a cylinder wall evenly (wall_particles.py)
             rings = ring_fill(region, np.array(scene["domain"]["lo"]), np.array(scene["domain"]["hi"]), np.array(origin), dx)
@@ -248,33 +250,44 @@ def make_particles(scene: dict) -> dict:
                 if "cylinder" not in other:
                     keep &= ~_inside_region(rings, other)
             pieces.append(rings[keep])
+            ring_flags.append(np.ones(np.count_nonzero(keep), bool))
     liquid = np.concatenate(pieces)
+    is_ring = np.concatenate(ring_flags)
     if walls:
         # A lattice point closer than dx/2 to a wall would overlap it; keep the liquid fully inside.
-        liquid = liquid[np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)]
+        inside = np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)
+        liquid, is_ring = liquid[inside], is_ring[inside]
     if len(liquid) == 0:
         raise SceneError("liquid.regions produce no particles inside the walls and domain "
                          f"(particle_spacing = {dx} m)")
 
-    reference = hydrostatic_reference(liquid, scene, dx)
-    if liq["hydrostatic_start"]:
-        liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
-    liquid, liquid_fraction = _outside_solids(liquid, scene)  # after compression: the holes are where the spheres are
-    if liq["count"] is not None:
-        if liq["count"] > len(liquid):
-            raise SceneError(f"liquid.count = {liq['count']}: the regions hold only {len(liquid)} particles")
-        rng = np.random.default_rng(liq["count_seed"])
-        chosen = np.sort(rng.choice(len(liquid), liq["count"], replace=False))
-        liquid, liquid_fraction = liquid[chosen], liquid_fraction[chosen]
-    parts = [liquid]
-    kinds = [np.full(len(liquid), FLUID, np.uint8)]
+    lattice_mass = liq["rest_density"] / lattice_kernel_sum(dx, h)
+    dummies = np.zeros((0, 3))
     if walls and scene["wall_model"]["type"] == "dummy_particles":
         lo, hi = engine_domain(scene)
         # Dummies matter only within the kernel support of where the liquid may go.
         dummies = dummy_particles(walls, signed_distances, lo, hi, np.array(scene["domain"]["lo"]) - 2 * h,
                                   np.array(scene["domain"]["hi"]) + 2 * h, origin, dx,
                                   scene["wall_model"]["layers"], _lattice)
-        if liq["hydrostatic_start"] and len(dummies):
+    # On the uncompressed fill, with the wall particles that complete the supports beside walls.
+    liquid_mass = ring_fill_masses(liquid, is_ring, dummies, lattice_mass, liq["rest_density"], dx, h)
+
+    reference = hydrostatic_reference(liquid, scene, dx)
+    if liq["hydrostatic_start"]:
+        liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
+    # after compression: the holes are where the spheres are
+    liquid, liquid_fraction, kept = _outside_solids(liquid, scene)
+    liquid_mass = liquid_mass[kept]
+    if liq["count"] is not None:
+        if liq["count"] > len(liquid):
+            raise SceneError(f"liquid.count = {liq['count']}: the regions hold only {len(liquid)} particles")
+        rng = np.random.default_rng(liq["count_seed"])
+        chosen = np.sort(rng.choice(len(liquid), liq["count"], replace=False))
+        liquid, liquid_fraction, liquid_mass = liquid[chosen], liquid_fraction[chosen], liquid_mass[chosen]
+    parts = [liquid]
+    kinds = [np.full(len(liquid), FLUID, np.uint8)]
+    if len(dummies):
+        if liq["hydrostatic_start"]:
             # The wall particles carry the same hydrostatic compression as the liquid beside them:
             # an uncompressed dummy layer leaves the first liquid layer short of density, which the
             # stiff equation of state turns into a pressure deficit of tens of percent.
@@ -285,8 +298,8 @@ def make_particles(scene: dict) -> dict:
     position = np.concatenate(parts)
     kind = np.concatenate(kinds)
     n = len(position)
-    mass = np.full(n, liq["rest_density"] / lattice_kernel_sum(dx, h))
-    mass[:len(liquid)] *= liquid_fraction  # the liquid comes first
+    mass = np.full(n, lattice_mass)
+    mass[:len(liquid)] = liquid_mass * liquid_fraction  # the liquid comes first
     velocity = np.zeros((n, 3))
     velocity[kind == FLUID] = liq["initial_velocity"]
     return {"position": position, "velocity": velocity, "mass": mass, "kind": kind,
@@ -329,6 +342,12 @@ def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.Simulatio
         law.damping = 2 * math.sqrt(m * law.stiffness) * abs(math.log(e)) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
         law.contact_radius = wm["contact_radius"] or (0.25 if backstop else 0.5) * dx
         cfg.wall_contact = law
+
+    sh = cfg.shifting
+    for key, value in liq["shifting"].items():
+        setattr(sh, key, value)
+    sh.spacing = dx
+    cfg.shifting = sh
 
     iv = cfg.implicit_viscosity
     iv.enabled = liq["viscosity_solver"] == "implicit"

@@ -96,6 +96,8 @@ def main(argv=None) -> int:
     st.add_argument("--timeout", type=float, default=None, help="wall-clock limit per case [s]")
     st.add_argument("--cases", default=None, metavar="NAME,NAME",
                     help="run only these rows of cases.csv (comma-separated; a replicate needs its original)")
+    st.add_argument("--until", type=float, default=None, metavar="T",
+                    help="judge every case over t <= T [s] (cases run to different end times)")
     st.add_argument("--dem", choices=("yade", "liggghts"), default="yade",
                     help="DEM backend of every case (--dem of `sphdem mixer`); LIGGGHTS results go to results/SIZE_liggghts")
     cal = sub.add_parser("calibrate", help="fit the coupling constants (docs/coupling.md)")
@@ -137,7 +139,7 @@ def main(argv=None) -> int:
         if args.command == "study":
             from sphdem.study import run_study
             return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout, args.dem,
-                             args.cases.split(",") if args.cases else None)
+                             args.cases.split(",") if args.cases else None, args.until)
         if args.command == "mixer":
             from sphdem.mixer.experiment import run_mixer
             try:

@@ -39,6 +39,17 @@ SCHEMA = {
         "initial_velocity": ([0.0, 0.0, 0.0], "[m/s]"),
         "hydrostatic_start": (False, "pre-compress the liquid along gravity so it starts in hydrostatic "
                                      "equilibrium (no start-up pressure wave)"),
+        "shifting": {
+            "enabled": (False, "particle shifting in each drift (Lind et al. 2012; D = A h U dt, U the largest "
+                               "liquid speed relative to its mean): keeps a sheared or stirred liquid's particles "
+                               "evenly spread (a vortex at Re = 100: decay 3.5x too fast without, 2.5 % with); "
+                               "off by default: it adds energy in impacts (docs/validation.md)"),
+            "coefficient": (4.0, "A in D = A h U dt [-] (Sun et al. 2017: 4)"),
+            "surface_divergence": (2.75, "div r below this marks the free surface: shift along it only [-]"),
+            "isolated_divergence": (1.5, "div r below this: an isolated particle, not shifted [-]"),
+            "max_shift_fraction": (0.1, "largest shift per step, as a fraction of h [-]"),
+            "clustering_weight": (0.2, "R of Sun et al. 2017: pair weight 1 + R (W_ij/W(dx))^4 against clustering [-]"),
+        },
         "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
         "count": (None, "keep only this many of the particles the regions generate (a seeded random choice: "
                         "a layer thinner than one lattice plane); default all"),
@@ -228,6 +239,19 @@ def validate(raw: dict) -> dict:
     if liq["implicit_tolerance"] >= 1e-2:
         raise SceneError(f"scene key 'liquid.implicit_tolerance' = {liq['implicit_tolerance']}: must be < 1e-2")
     liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
+    sh = liq["shifting"]
+    if not isinstance(sh["enabled"], bool):
+        raise SceneError(f"scene key 'liquid.shifting.enabled' = {sh['enabled']!r}: must be true or false")
+    sh["coefficient"] = _number(sh["coefficient"], "liquid.shifting.coefficient", positive=True)
+    for key in ("surface_divergence", "isolated_divergence"):
+        sh[key] = _number(sh[key], f"liquid.shifting.{key}", nonnegative=True)
+    if not sh["isolated_divergence"] < sh["surface_divergence"] <= 3.0:
+        raise SceneError(f"scene key 'liquid.shifting.surface_divergence' = {sh['surface_divergence']}: must lie in "
+                         f"(isolated_divergence = {sh['isolated_divergence']}, 3] (3 inside the liquid)")
+    sh["clustering_weight"] = _number(sh["clustering_weight"], "liquid.shifting.clustering_weight", nonnegative=True)
+    sh["max_shift_fraction"] = _number(sh["max_shift_fraction"], "liquid.shifting.max_shift_fraction", positive=True)
+    if sh["max_shift_fraction"] > 0.5:
+        raise SceneError(f"scene key 'liquid.shifting.max_shift_fraction' = {sh['max_shift_fraction']}: must be <= 0.5")
     liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
     if not isinstance(liq["hydrostatic_start"], bool):
         raise SceneError("scene key 'liquid.hydrostatic_start' must be true or false")

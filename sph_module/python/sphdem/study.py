@@ -77,24 +77,28 @@ def case_status(h5: Path) -> str:
         return "unreadable"
 
 
-def case_metrics(h5: Path, scene: dict) -> dict:
+def case_metrics(h5: Path, scene: dict, until: float | None = None) -> dict:
     """Numbers the conclusions are checked on: the mixing index late in the run (mean over the last
     third of the blade-running time), the share of the liquid within 0.2 R of the vessel wall, and where
     the liquid is: the share of liquid particles inside the bed (liquid_in_bed, late mean; see
     liquid_in_bed()) and, where the run recorded its force budget, the share of the bed's weight the
-    liquid carries in its lower half (liquid_support_lower_bed, late mean)."""
+    liquid carries in its lower half (liquid_support_lower_bed, late mean). `until` [s]: judge the run as
+    if it had ended there, so that cases of different lengths are compared over the same window."""
     with h5py.File(h5, "r") as f:
         g = f["mixer"]
         t, xi, lacey = g["time"][:], g["mixing_index"][:], g["lacey_index"][:]
+        if until is not None:
+            frames = t <= until + 1e-9
+            t, xi, lacey = t[frames], xi[frames], lacey[frames]
         r_vessel, centre = g.attrs["vessel_radius"], np.asarray(g.attrs["axis_center"])
         d = float(g.attrs["solid_diameter"])
         start = scene["mixer"]["start_time"]
         late = t >= start + 2.0 / 3.0 * (t[-1] - start)
-        liquid = g["liquid_position"][-1]
+        liquid = g["liquid_position"][len(t) - 1]
         in_bed = [liquid_in_bed(g["solid_position"][k], g["liquid_position"][k], d) for k in np.flatnonzero(late)]
         support = float("nan")
-        if "force_budget" in g and g["force_budget"].shape[0] == len(t):
-            budget = g["force_budget"][late]               # (frames, bins, 4)
+        if "force_budget" in g and g["force_budget"].shape[0] >= len(t):
+            budget = g["force_budget"][: len(t)][late]     # (frames, bins, 4)
             lower = budget[:, : budget.shape[1] // 2, 3]
             support = float(np.nanmean(lower)) if np.isfinite(lower).any() else float("nan")
         wall = float(f.attrs.get("wall_time_s", np.nan))
@@ -162,7 +166,8 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
 
 
 def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, extra_sets: dict | None = None,
-              timeout: float | None = None, dem: str = "yade", only: list[str] | None = None) -> int:
+              timeout: float | None = None, dem: str = "yade", only: list[str] | None = None,
+              until: float | None = None) -> int:
     from sphdem.mixer.experiment import fill_key, prepare_packing
     study_dir = Path(study_dir).resolve()
     spec = json.loads((study_dir / "study.json").read_text())
@@ -189,11 +194,11 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
         results = list(pool.map(lambda c: run_case(c, scene_path, out_dir, base_sets, timeout, dem), cases))
     done = [(c, r) for c, r in zip(cases, results) if r["status"] == "completed"]
     summary = {"title": spec["title"], "size": size, "dem": dem, "scene": str(scene_path), "base_overrides": base_sets,
-               "cases": []}
+               "judged_until_s": until, "cases": []}
     for case, result in zip(cases, results):
         entry = {**result, "overrides": case["sets"]}
         if result["status"] == "completed":
-            entry["metrics"] = case_metrics(out_dir / f"{case['case']}.h5", scenes[case["case"]])
+            entry["metrics"] = case_metrics(out_dir / f"{case['case']}.h5", scenes[case["case"]], until)
         summary["cases"].append(entry)
     if done:
         from sphdem.analysis.mixer_plots import plot_study

@@ -151,3 +151,53 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
     if status == "completed":
         status = run_status
     return {**result, **summary, "status": status}
+
+
+def taylor_green(cells: int, t_end: float, overrides: dict | None = None, perturbation: float = 0.1,
+                 samples: int = 10) -> dict:
+    """Kinetic-energy decay of the doubly periodic Taylor-Green vortex (studies/taylor_green) against
+    exp(-16 pi^2 nu t / L^2), with L / dx = `cells`.
+
+    The particles start on the lattice displaced by a uniform random amount of up to `perturbation` dx
+    per axis (seeded). On the exact lattice the stagnation points stretch the particle rows into a
+    regular, ever more anisotropic arrangement whose concentration gradient is zero at every particle,
+    so no shift can act until it breaks down all at once (measured: energy 60 % low by t = 0.25 s with
+    or without shifting); the perturbation breaks that symmetry from the start, as any stirred liquid's
+    disorder does. Returns the fitted decay rate's relative error and the energy error at t_end."""
+    import time as _time
+    from sphdem import _core
+    from sphdem.build import make_config, make_particles
+    L, U = 1.0, 1.0  # [m], [m/s]: the scene's box and speed scale
+    dx = L / cells
+    box = [L, L, 10 * dx]  # 10 layers: a periodic axis must hold three neighbour cells of 2h + skin
+    scene = load("taylor_green", {"time.end": t_end, "liquid.particle_spacing": dx, "domain.hi": box,
+                                  "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": box}}], **(overrides or {})})
+    nu = scene["liquid"]["kinematic_viscosity"]
+    parts = make_particles(scene)
+    x = parts["position"]
+    if perturbation:
+        x += np.random.default_rng(1).uniform(-perturbation * dx, perturbation * dx, x.shape)
+        x %= np.array(box)
+    k = 2 * math.pi / L
+    parts["velocity"][:, 0] = U * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])
+    parts["velocity"][:, 1] = -U * np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])
+    sim = _core.Simulation(parts["position"], parts["velocity"], parts["mass"], parts["kind"], parts["id"],
+                           make_config(scene, parts))
+    e0 = sim.diagnostics()["kinetic_energy"]
+    rate = 16 * math.pi ** 2 * nu / L ** 2
+    start = _time.perf_counter()
+    times, energies = [], []
+    for t in np.linspace(0, t_end, samples + 1)[1:]:
+        sim.advance(t, 10 ** 9)
+        times.append(sim.time)
+        energies.append(sim.diagnostics()["kinetic_energy"] / e0)
+    wall = _time.perf_counter() - start
+    times, energies = np.array(times), np.array(energies)
+    fitted = -np.polyfit(times, np.log(energies), 1)[0]
+    return {"case": "taylor_green", "cells": cells, "t_end": t_end, "reynolds": U * L / nu,
+            "shifting": scene["liquid"]["shifting"]["enabled"], "perturbation_dx": perturbation,
+            "decay_rate_error": float(fitted / rate - 1),
+            "energy_error_end": float(energies[-1] / math.exp(-rate * times[-1]) - 1),
+            "energy_ratio_history": [float(e / math.exp(-rate * t)) for t, e in zip(times, energies)],
+            "wall_time_s": wall, "steps": sim.step_count, "n_liquid": len(x),
+            "us_per_liquid_particle_step": 1e6 * wall / (sim.step_count * len(x))}

@@ -107,6 +107,11 @@ class SphDemCoupling : public ExternalTerm {
   void add_acceleration(const ParticleArrays& particles, const double* viscous_velocity,
                         double* acceleration) override;
   double stable_time_step() const override { return stable_dt_; }
+  // Particle shifting: the spheres' share of each liquid particle's concentration gradient, sum_s grad_i
+  // B_is (point: V_s grad W_is), and of its divergence of position, taken as 3 B_is (the liquid's bulk
+  // value weighted by the kernel share the sphere fills; exact when the ball covers the support), so
+  // the liquid is neither shifted into a sphere nor taken for a free surface beside one.
+  void add_shifting_sums(const ParticleArrays& particles, double* sums) override;
   // The step an explicit drag would be held to, 0.5 / max_i sum_j |drag rate| [s], also when the drag is
   // implicit (then it does not bound the step): what the implicit solve buys, reported by the runs.
   double explicit_drag_limit() const { return explicit_drag_limit_; }
@@ -225,6 +230,7 @@ class SphDemCoupling : public ExternalTerm {
   std::vector<ThreadPairs> thread_;
 
   std::vector<double> phi_;
+  bool shifting_pairs_current_ = false;  // the pairs of the last add_acceleration, for add_shifting_sums
   std::size_t pairs_for_count_ = 0;
   bool pairs_valid_ = false;
   double stable_dt_;
