@@ -1,9 +1,12 @@
 // Particle shifting (Lind et al. 2012, J Comput Phys 231:1499; the Fickian form for weakly
 // compressible SPH of Skillen et al. 2013 and Sun et al. 2017): each drift moves a liquid particle a
 // little down its concentration gradient, dr_i = -D grad C_i with grad C_i = sum_j V_j grad W_ij and
-// D = A h U dt, U the liquid's largest speed this step relative to its mean velocity. A sheared or stirred liquid then keeps a
-// near-uniform particle distribution instead of breaking into particle-scale clusters, the disorder
-// that viscosity otherwise drains as if it were flow (a vortex decayed 3.5x too fast without it).
+// D = A h U dt, U the liquid's largest speed this step relative to its mean velocity. A sheared or
+// stirred liquid then keeps a near-uniform particle distribution instead of breaking into
+// particle-scale clusters, the disorder that viscosity otherwise drains as if it were flow (a vortex
+// decayed 3.5x too fast without it). Not energy-conserving: in an impact (a drop hitting a floor at
+// Mach 0.17) it moved particles out of the compressed zone and added 18 % to the energy, so it is off
+// by default.
 // The velocity is not corrected for the shift, so linear momentum stays exact.
 //
 // Free surface (Lind et al. 2012, sec 3.3): where the particle cloud is incomplete, grad C points into
