@@ -44,12 +44,8 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         const double F = grad[k];
         if (F == 0.0) continue;
         const std::size_t j = std::size_t(idx[k]);
-        double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
-        if constexpr (Periodic) {
-          dx = domain.separation(0, dx);
-          dy = domain.separation(1, dy);
-          dz = domain.separation(2, dz);
-        }
+        double dx, dy, dz;
+        domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
         const double vj = p.mass[j] / p.density[j];
         double Fw = F;

@@ -2,6 +2,7 @@
 #pragma once
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 namespace sphdem {
 
@@ -27,6 +28,20 @@ struct Domain {
         const double L = length(a);
         x[a] -= L * std::floor((x[a] - lo[a]) / L);
       }
+  }
+
+  // x_i - x_j of particles i and j of an xyz-interleaved position array, minimum image on the periodic
+  // axes when Periodic (pair loops are compiled once per case, so a closed box pays nothing for it).
+  template <bool Periodic>
+  void pair_separation(const double* x, std::size_t i, std::size_t j, double& dx, double& dy, double& dz) const {
+    dx = x[3 * i] - x[3 * j];
+    dy = x[3 * i + 1] - x[3 * j + 1];
+    dz = x[3 * i + 2] - x[3 * j + 2];
+    if constexpr (Periodic) {
+      dx = separation(0, dx);
+      dy = separation(1, dy);
+      dz = separation(2, dz);
+    }
   }
 
   bool contains(const double* x) const {
