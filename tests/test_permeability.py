@@ -20,7 +20,8 @@ import pytest
 
 from sphdem.analysis import permeability
 
-DRIVE = dict(mach=0.01, compressibility=0.01, tolerance=0.02, max_wall_s=60.0)
+# max_wall_s only stops a bed that never settles; 60 s (the default) was hit on a loaded machine.
+DRIVE = dict(mach=0.01, compressibility=0.01, tolerance=0.02, max_wall_s=240.0)
 BEDS = [(0.35, 1.0, 0.5), (0.5, 1.0, 0.5), (0.65, 1.0, 0.5), (0.5, 2.0, 0.5), (0.5, 1.0, 0.005)]
 
 
