@@ -335,7 +335,9 @@ def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.Simulatio
     backstop = wm["type"] == "dummy_particles" and wm["backstop"]
     if scene["walls"] and (wm["type"] == "spring_dashpot" or backstop):
         law = _core.WallContactLaw()
-        m = float(particles["mass"][0])
+        # The lattice's particle mass, not particles["mass"][0]: ring fills and wetted cells vary the
+        # mass per particle, and a restart's arrays come in another order (bit-for-bit restarts).
+        m = liq["rest_density"] / lattice_kernel_sum(dx, particles["smoothing_length"])
         law.stiffness = wm["stiffness"] or 0.5 * liq["rest_density"] * liq["sound_speed"] ** 2 * dx
         e = wm["restitution"]
         # eq 11 with m_eff = m for a wall: c_n = 2 sqrt(m k) |ln e| / sqrt(ln^2 e + pi^2)
