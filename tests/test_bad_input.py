@@ -20,6 +20,9 @@ from sphdem.scene import SceneError
     ("liquid__particle_spacing", "fine", "'liquid.particle_spacing' must be a finite number"),
     ("time__courant", 0.5, "'time.courant' = 0.5: must be <= 0.3"),
     ("wall_model__layers", 2, "'wall_model.layers' = 2: must be >= 3"),
+    ("liquid__shifting__enabled", "yes", "'liquid.shifting.enabled' = 'yes': must be true or false"),
+    ("liquid__shifting__surface_divergence", 3.5, "'liquid.shifting.surface_divergence' = 3.5: must lie in"),
+    ("liquid__shifting__coefficient", 0.0, "'liquid.shifting.coefficient' = 0.0: must be > 0"),
 ])
 def test_invalid_values_are_named(key, value, expected):
     with pytest.raises(SceneError) as err:
