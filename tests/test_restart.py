@@ -21,13 +21,17 @@ def scene(**extra):
                       output__snapshot_interval=0.02, output__series_interval=0.005, **extra)
 
 
-def test_restart_continues_bit_for_bit(tmp_path):
-    whole = run_scene(scene(), tmp_path / "whole.h5", quiet=True)
+@pytest.mark.parametrize("shifting", [False, True], ids=["plain", "shifting"])
+def test_restart_continues_bit_for_bit(tmp_path, shifting):
+    # With particle shifting the restart rebuilds its sums from the checkpoint's positions, as the
+    # uninterrupted run had them from the step before: the two must stay identical.
+    sets = {"liquid__shifting__enabled": shifting}
+    whole = run_scene(scene(**sets), tmp_path / "whole.h5", quiet=True)
     assert whole["status"] == "completed"
     cut = tmp_path / "cut.h5"
-    stopped = run_scene(scene(), cut, quiet=True, stop_at=0.06)  # last checkpoint at t = 0.05
+    stopped = run_scene(scene(**sets), cut, quiet=True, stop_at=0.06)  # last checkpoint at t = 0.05
     assert stopped["status"] == "stopped"
-    resumed = run_scene(scene(), cut, quiet=True, restart=True)
+    resumed = run_scene(scene(**sets), cut, quiet=True, restart=True)
     assert resumed["status"] == "completed" and resumed["steps"] == whole["steps"]
     # Bit for bit with one thread. With more, the pair loops' dynamic scheduling changes the summation
     # order from run to run: two uninterrupted 2-thread runs differ by ~1e-15 m and ~1e-12 m/s after

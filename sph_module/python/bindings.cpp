@@ -188,6 +188,9 @@ PYBIND11_MODULE(_core, m) {
             std::copy(v.begin(), v.end(), out.mutable_data());
             return out;
           }, "particle shifting: grad C [1/m] (3) and div r [-] per particle, a copy (empty: shifting off)")
+      .def("set_shifting_sums", [](Simulation& s, py::array_t<double, py::array::c_style | py::array::forcecast> a) {
+            s.set_shifting_sums(std::vector<double>(a.data(), a.data() + a.size()));
+          }, py::arg("sums"), "restore the shifting sums a checkpoint saved (n x 4)")
       .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds(); })
       .def("add_external_term", &Simulation::add_external_term, py::arg("term"),
            py::call_guard<py::gil_scoped_release>(), "attach an ExternalTerm (e.g. SphDemCoupling); recomputes the rates")

@@ -346,6 +346,12 @@ void Simulation::rebuild_neighbours() {
   neighbours_.rebuild(particles_, config_.domain);
 }
 
+void Simulation::set_shifting_sums(const std::vector<double>& sums) {
+  if (sums.size() != 4 * particles_.count)
+    throw_parameter("shifting sums", double(sums.size()), "must hold 4 values per particle");
+  shifting_sums_.values = sums;
+}
+
 void Simulation::restore_clock(double time, double dt, long steps) {
   if (!(dt > 0.0)) throw_parameter("restored dt", dt, "must be > 0 s");
   if (steps < 0) throw_parameter("restored step count", double(steps), "must be >= 0");
@@ -383,6 +389,7 @@ void Simulation::sort_particles(const std::vector<std::int32_t>& order) {
   for (auto* v : {&p.position, &p.velocity, &p.acceleration, &viscous_velocity_, &saved_x_, &saved_v_, &saved_a_})
     permute(*v, order, 3, d);
   for (auto* v : {&p.mass, &p.density, &p.pressure, &saved_rho_, &saved_p_}) permute(*v, order, 1, d);
+  permute(shifting_sums_.values, order, 4, d);  // used by the next drift, before the rates are evaluated
   permute(p.kind, order, 1, u8);
   permute(p.id, order, 1, i64);
 }

@@ -94,6 +94,8 @@ class Simulation {
   // Particle shifting's grad C [1/m] and div r [-] per particle at the current positions (4 each;
   // empty with shifting off), for diagnostics and tests.
   const std::vector<double>& shifting_sums() const { return shifting_sums_.values; }
+  // A restart restores the sums its checkpoint saved (the next drift uses them before any evaluation).
+  void set_shifting_sums(const std::vector<double>& sums);
   // The largest step the current state allows with courant_max, and the bound that sets it.
   double stable_limit(std::string* which = nullptr) const;
   // Accumulated wall time per stage of the step [s], for benchmarks ("where the time goes").

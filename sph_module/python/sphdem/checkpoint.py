@@ -41,6 +41,9 @@ def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict,
         f.attrs["counters"] = json.dumps(counters)
         for name in STATE:
             f.create_dataset(name, data=np.asarray(getattr(sim, name)))
+        sums = sim.shifting_sums
+        if sums.size:  # particle shifting: the next drift uses these before any evaluation
+            f.create_dataset("shifting_sums", data=sums)
         for name, data in (extra or {}).items():
             f.create_dataset(f"extra/{name}", data=np.asarray(data))
     os.replace(tmp, path)
@@ -65,6 +68,7 @@ def read(path: Path, scene: dict, extra_walls=(), with_extra: bool = False, atta
         h = float(f.attrs["smoothing_length"])
         counters = json.loads(f.attrs["counters"])
         extra = {name: f["extra"][name][()] for name in f["extra"]} if "extra" in f else {}
+        sums = f["shifting_sums"][()] if "shifting_sums" in f else None
     particles = {k: data[k] for k in ("position", "velocity", "mass", "kind", "id")} | {"smoothing_length": h}
     sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"], particles["kind"],
                            particles["id"], make_config(scene, particles, extra_walls))
@@ -72,5 +76,7 @@ def read(path: Path, scene: dict, extra_walls=(), with_extra: bool = False, atta
         attach(sim, extra)
     for name in ("acceleration", "density", "pressure", "viscous_velocity"):
         np.asarray(getattr(sim, name))[...] = data[name]
+    if sums is not None:
+        sim.set_shifting_sums(sums)
     sim.restore_clock(*clock)
     return (sim, particles, counters, extra) if with_extra else (sim, particles, counters)
