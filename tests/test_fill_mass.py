@@ -53,9 +53,8 @@ def test_a_ring_fill_starts_at_rest_density():
 
 
 def test_a_hydrostatic_ring_fill_starts_like_the_box_fill():
-    _, _, p_cyl = column("cylinder", hydrostatic=True)
+    x_cyl, _, p_cyl = column("cylinder", hydrostatic=True)
     x_box, _, p_box = column("box", hydrostatic=True)
-    x_cyl, _, _ = column("cylinder", hydrostatic=True)
     z_mid = 0.5 * H_COL
     mid_cyl = np.abs(x_cyl[:, 2] - z_mid) < 0.6 * DX
     mid_box = np.abs(x_box[:, 2] - z_mid) < 0.6 * DX

@@ -97,7 +97,7 @@ def case_metrics(h5: Path, scene: dict, until: float | None = None) -> dict:
         liquid = g["liquid_position"][len(t) - 1]
         in_bed = [liquid_in_bed(g["solid_position"][k], g["liquid_position"][k], d) for k in np.flatnonzero(late)]
         support = float("nan")
-        if "force_budget" in g and g["force_budget"].shape[0] >= len(t):
+        if "force_budget" in g and g["force_budget"].shape[0] == g["time"].shape[0]:  # one row per frame
             budget = g["force_budget"][: len(t)][late]     # (frames, bins, 4)
             lower = budget[:, : budget.shape[1] // 2, 3]
             support = float(np.nanmean(lower)) if np.isfinite(lower).any() else float("nan")
