@@ -114,6 +114,23 @@ def test_settling_sphere_two_ranks_match_one(settling_runs):
     assert va.shape == vb.shape and np.max(np.abs(va - vb)) < 1e-12
 
 
+def test_paraview_opens_the_tracked_spheres(settling_runs):
+    # A coupled run's view of its tracked spheres (/coupled) at every series sample, with velocity and
+    # the liquid's force, through ParaView's reader; sums against the HDF5 rows.
+    from paraview_probe import probe
+    path = settling_runs["liggghts"]
+    seen = probe(path.with_name(path.stem + ".spheres.xdmf"))
+    with h5py.File(path, "r") as f:
+        c = f["coupled"]
+        assert seen["times"] == pytest.approx(c["time"][()], rel=1e-12)
+        for (block,), k in zip(seen["steps"], (0, c["time"].shape[0] - 1)):
+            assert block["points"] == block["cells"] == c["sphere_position"].shape[1]
+            assert block["coordinate_sum"] == pytest.approx(c["sphere_position"][k].sum(), rel=1e-12)
+            assert block["arrays"]["velocity"][1] == pytest.approx(c["sphere_velocity"][k].sum(), rel=1e-12, abs=1e-15)
+            assert block["arrays"]["liquid_force"][1] == pytest.approx(c["sphere_force"][k].sum(), rel=1e-12, abs=1e-15)
+        assert c["sphere_force"][-1][0, 2] > 0  # the liquid holds the settling sphere up: a real row was read
+
+
 @pytest.fixture(scope="module")
 def tiny_mixers(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmixer")

@@ -109,6 +109,8 @@ def main(argv=None) -> int:
                      help="eq-29 C the U-tube must show (default 1/45, Kozeny-Carman)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
+    vx = sub.add_parser("xdmf", help="write the ParaView views (XDMF) of HDF5 results; runs write them when they end")
+    vx.add_argument("results", type=Path, nargs="+", metavar="RESULT.h5")
     k = sub.add_parser("keys", help="list every scene key with its default and unit")
     k.add_argument("--mixer", action="store_true", help="the keys of the 'mixer' and 'dem.contact' sections")
     args = ap.parse_args(argv)
@@ -122,6 +124,15 @@ def main(argv=None) -> int:
                 print_keys(CONTACT_SCHEMA, "dem.contact.")
             else:
                 print_keys(scene_mod.SCHEMA)
+            return 0
+        if args.command == "xdmf":
+            from sphdem.xdmf import write_xdmf
+            for path in args.results:
+                if not path.is_file():
+                    print(f"sphdem: error: results: no such file {path}", file=sys.stderr)
+                    return 2
+                for view in write_xdmf(path):
+                    print(view)
             return 0
         if args.command == "check":
             print(json.dumps(scene_mod.load(args.scene), indent=2))

@@ -10,6 +10,7 @@
 /snapshots/NNNNNN       liquid particles at one time: attrs time, step; datasets id, position, velocity,
                         density, pressure
 /last_good              present only after an instability: the state restored before the failing step
+ParaView views (XDMF text pointing into this file) are written beside it when the run ends: sphdem.xdmf.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import h5py
 import numpy as np
 
 import sphdem
+from sphdem.xdmf import write_xdmf
 
 SERIES = ("time", "dt", "kinetic_energy", "potential_energy", "max_speed", "max_density_error",
           "mean_density_error", "neighbours_per_particle")
@@ -105,6 +107,7 @@ class ResultFile:
         self.f.attrs["wall_time_s"] = wall_time
         self.f.attrs["steps"] = steps
         self.f.close()
+        write_xdmf(self.path)
 
 
 def read_series(path) -> dict:

@@ -6,7 +6,8 @@ HDF5 layout, group /mixer:
   attrs    vessel_radius, vessel_height [m], axis_center [x, y] m, floor_z [m], solid_diameter [m],
            rve_size [m], liquid_particle_volume [m^3], blade_count
   time (F,) [s], blade_angle (F,) [rad], solid_position (F, N, 3) float32 [m], solid_species (N,) int8,
-  solid_radius (N,) float32 [m], liquid_position (F, L, 3) float32 [m], mixing_index (F,) (eq 25,
+  solid_radius (N,) float32 [m], solid_velocity (F, N, 3) float32 [m/s], liquid_position (F, L, 3)
+  float32 [m], liquid_velocity (F, L, 3) float32 [m/s], mixing_index (F,) (eq 25,
   1 = segregated), lacey_index (F,) (1 = mixed);
   the coupling in the bed, percentiles 10 / 50 / 90 over the solids within the liquid's reach (NaN when
   none): sphere_solid_fraction (F, 3) Phi_s of the drag law, drag_ratio (F, 3) K dt / M of the plain drag
@@ -85,8 +86,11 @@ class MixerFluidSide:
         g.create_dataset("force_budget", shape=(0, BUDGET_BINS, 4), maxshape=(None, BUDGET_BINS, 4), dtype="f8")
         g.create_dataset("solid_position", shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4",
                          chunks=(1, n, 3), compression="gzip", compression_opts=1)
-        g.create_dataset("liquid_position", shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
-                         dtype="f4", chunks=(1, max(1, self.n_liquid), 3))
+        g.create_dataset("solid_velocity", shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4",
+                         chunks=(1, n, 3), compression="gzip", compression_opts=1)
+        for name in ("liquid_position", "liquid_velocity"):
+            g.create_dataset(name, shape=(0, self.n_liquid, 3), maxshape=(None, self.n_liquid, 3),
+                             dtype="f4", chunks=(1, max(1, self.n_liquid), 3))
         self.group = g
 
     def move_blades(self, sim, t: float) -> None:
@@ -104,7 +108,8 @@ class MixerFluidSide:
             return
         self.next_frame += self.m["record_interval"]
         solids = bodies[:, 0:3]
-        liquid = np.asarray(sim.position)[np.asarray(sim.kind) == 0]
+        is_liquid = np.asarray(sim.kind) == 0
+        liquid = np.asarray(sim.position)[is_liquid]
         try:
             idx = local_average_index(solids, self.species, self.rve, origin=self.grid_origin)
             xi, lacey = idx["xi"], idx["lacey"]
@@ -112,8 +117,11 @@ class MixerFluidSide:
             xi = lacey = float("nan")
         for name, value in (("time", t), ("blade_angle", self.schedule.angle(t)), ("mixing_index", xi),
                             ("lacey_index", lacey), ("solid_position", solids.astype(np.float32)),
-                            ("liquid_position", liquid.astype(np.float32))):
-            append_row(self.group[name], value)
+                            ("liquid_position", liquid.astype(np.float32)),
+                            ("solid_velocity", bodies[:, 3:6].astype(np.float32)),
+                            ("liquid_velocity", np.asarray(sim.velocity)[is_liquid].astype(np.float32))):
+            if name in self.group:  # a result begun before the velocities were recorded has none
+                append_row(self.group[name], value)
         stats = coupling_stats() if coupling_stats else {}
         for name in COUPLING_STATS:
             if name in self.group:
