@@ -78,16 +78,18 @@ def test_packing_is_reused_when_only_the_liquid_changes(tiny_run, capsys):
 
 
 def test_paraview_opens_the_mixer_frames(tiny_run):
-    # The mixer's view (sphdem.xdmf): per frame, the solids with radius, species and velocity and the
+    # The mixer's views (sphdem.xdmf): per frame, the solids with radius, species and velocity, and the
     # liquid with its velocity, read by ParaView's own reader. Sums against the HDF5 frame (float32 data,
     # summed in double on both sides) catch a view that reads the wrong frame or dataset.
     from paraview_probe import probe
-    seen = probe(tiny_run.with_name("tiny.mixer.xdmf"))
+    solids_seen = probe(tiny_run.with_name("tiny.mixer_solids.xdmf"))
+    liquid_seen = probe(tiny_run.with_name("tiny.mixer_liquid.xdmf"))
     with h5py.File(tiny_run, "r") as f:
         g = f["mixer"]
-        assert seen["times"] == pytest.approx(g["time"][()], rel=1e-12)
-        for got, k in zip(seen["steps"], (0, g["time"].shape[0] - 1)):
-            solids, liquid = got
+        frames = g["time"].shape[0]
+        for seen in (solids_seen, liquid_seen):
+            assert seen["times"] == pytest.approx(g["time"][()], rel=1e-12)
+        for (solids,), (liquid,), k in zip(solids_seen["steps"], liquid_seen["steps"], (0, frames - 1)):
             assert solids["points"] == solids["cells"] == 250
             assert solids["coordinate_sum"] == pytest.approx(g["solid_position"][k].astype(float).sum(), rel=1e-9)
             assert solids["arrays"]["velocity"] == [3, pytest.approx(g["solid_velocity"][k].astype(float).sum(),
@@ -101,4 +103,4 @@ def test_paraview_opens_the_mixer_frames(tiny_run):
                                                                     rel=1e-9, abs=1e-9)
         # Solids move during the run, and the last frame's velocities are not all zero.
         assert np.abs(g["solid_velocity"][-1]).max() > 0
-    assert seen["steps"][0][0]["coordinate_sum"] != seen["steps"][-1][0]["coordinate_sum"]
+    assert solids_seen["steps"][0][0]["coordinate_sum"] != solids_seen["steps"][-1][0]["coordinate_sum"]

@@ -23,6 +23,16 @@ def test_hdf5_layout(tmp_path):
     assert np.all(series["dt"] > 0)
 
 
+def test_snapshot_interval_zero_writes_the_first_and_the_last(tmp_path):
+    # As documented (output.snapshot_interval: "0 = first and last only"); the first used to be missing.
+    out = tmp_path / "hs0.h5"
+    run_scene(load_scene("hydrostatic", time__end=0.02, output__snapshot_interval=0), out, quiet=True)
+    with h5py.File(out) as f:
+        times = [f["snapshots"][k].attrs["time"] for k in sorted(f["snapshots"])]
+        steps = f.attrs["steps"]
+    assert len(times) == 2 and times[0] == 0.0 and abs(times[1] - 0.02) < 1e-3 and steps > 1
+
+
 def test_instability_stops_and_keeps_last_good_state(tmp_path):
     # A density-ratio limit of 1.0005 is broken as soon as the collapsing column compresses 0.05 %:
     # the run must stop at that step, name the particle and the limit, and keep the state before it.

@@ -204,7 +204,8 @@ class CoupledLiquid:
             self.next_series += self.series_dt
         if side:
             side.maybe_record(sim.time, self.bodies, sim, coupling_stats=self.coupling_stats)
-        if self.snap_dt > 0 and sim.time >= self.next_snap * (1 - 1e-12):
+        # snapshot_interval 0: the first snapshot here, the last in close().
+        if (self.snap_dt > 0 or self.result_file.n_snapshots == 0) and sim.time >= self.next_snap * (1 - 1e-12):
             self.result_file.snapshot(sim)
             self.next_snap += self.snap_dt
         limit, bound = sim.stable_limit()

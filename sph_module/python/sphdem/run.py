@@ -63,7 +63,8 @@ def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False
             if sim.time >= next_series * (1 - 1e-12):
                 result_file.sample(sim.diagnostics())
                 next_series += series_dt
-            if snap_dt > 0 and sim.time >= next_snap * (1 - 1e-12):
+            # snapshot_interval 0: the first snapshot here, the last after the loop.
+            if (snap_dt > 0 or result_file.n_snapshots == 0) and sim.time >= next_snap * (1 - 1e-12):
                 result_file.snapshot(sim)
                 next_snap += snap_dt
             if ckpt_dt > 0 and sim.time >= next_ckpt * (1 - 1e-12) and sim.time < end * (1 - 1e-12):

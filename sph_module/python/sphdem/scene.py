@@ -116,7 +116,8 @@ SCHEMA = {
                                   "DEM steps; 0 = exchange every sphere"),
     },
     "dem": {
-        "dt": (None, "DEM time step [s]; default: 0.2 x the fluid's stable step at t = 0"),
+        "dt": (None, "DEM time step [s]; required for a coupled run (the DEM's stable step depends on its "
+                     "contact stiffness, which the liquid does not know); a mixer scene derives it from dem.contact"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
         "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/mixer/contact.py); filled in by "
                           "the mixer section"),

@@ -5,8 +5,9 @@ For RESULT.h5 this writes, beside it, whichever of these the file has data for:
                        density [kg/m^3], pressure [Pa]
   RESULT.walls.xdmf    the dummy wall particles at t = 0 (/boundary/position); moving walls (the mixer's
                        blades) are drawn at their start pose
-  RESULT.mixer.xdmf    the mixer frames (/mixer): solids with radius [m], species and, when recorded,
-                       velocity [m/s]; the liquid particles of the same frame as a second block
+  RESULT.mixer_solids.xdmf  the mixer frames (/mixer) of the solids: radius [m], species and, when
+                       recorded, velocity [m/s]
+  RESULT.mixer_liquid.xdmf  the same frames of the liquid particles, with velocity [m/s] when recorded
   RESULT.spheres.xdmf  a coupled run's tracked spheres (/coupled) at every series sample, with velocity
                        [m/s] and the liquid's force [N]
 Open any of them in ParaView ("XDMF Reader" or "Xdmf3 Reader"); every point set carries a Polyvertex
@@ -114,25 +115,24 @@ def _walls(f: h5py.File, io: _Heavy) -> str | None:
     return _document([io.points("walls", b.shape[0], io.whole(b), [])], False, "walls")
 
 
-def _mixer(f: h5py.File, io: _Heavy) -> str | None:
+def _mixer_frames(f: h5py.File, io: _Heavy, solids: bool) -> str | None:
+    """The mixer frames of the solids or of the liquid: two files, since ParaView 5.11's Xdmf3 reader merges
+    the grids of a spatial collection into one piece, and solids and liquid carry different arrays."""
     m = f.get("mixer")
     if m is None or m["time"].shape[0] == 0:
         return None
-    n_solid, n_liquid = m["solid_position"].shape[1], m["liquid_position"].shape[1]
+    kind = "solid" if solids else "liquid"
+    n = m[f"{kind}_position"].shape[1]
+    if n == 0:
+        return None
     grids = []
     for k, t in enumerate(m["time"][()]):
-        solid_attrs = [_attribute("radius", io.whole(m["solid_radius"]), 1),
-                       _attribute("species", io.whole(m["solid_species"]), 1)]
-        if "solid_velocity" in m:
-            solid_attrs.append(_attribute("velocity", io.frame(m["solid_velocity"], k), 3))
-        blocks = [io.points("solids", n_solid, io.frame(m["solid_position"], k), solid_attrs)]
-        if n_liquid:
-            liquid_attrs = ([_attribute("velocity", io.frame(m["liquid_velocity"], k), 3)]
-                            if "liquid_velocity" in m else [])
-            blocks.append(io.points("liquid", n_liquid, io.frame(m["liquid_position"], k), liquid_attrs))
-        grids.append(f'<Grid Name="frame {k}" GridType="Collection" CollectionType="Spatial">'
-                     f'<Time Value="{float(t)!r}"/>{"".join(blocks)}</Grid>')
-    return _document(grids, True, "mixer")
+        attrs = ([_attribute("radius", io.whole(m["solid_radius"]), 1),
+                  _attribute("species", io.whole(m["solid_species"]), 1)] if solids else [])
+        if f"{kind}_velocity" in m:
+            attrs.append(_attribute("velocity", io.frame(m[f"{kind}_velocity"], k), 3))
+        grids.append(io.points(f"{kind} frame {k}", n, io.frame(m[f"{kind}_position"], k), attrs, float(t)))
+    return _document(grids, True, f"mixer {kind}")
 
 
 def _spheres(f: h5py.File, io: _Heavy) -> str | None:
@@ -155,7 +155,9 @@ def write_xdmf(h5_path) -> list[Path]:
     written = []
     with h5py.File(h5_path, "a") as f:
         io = _Heavy(f, h5_path.name)
-        for suffix, build in (("liquid", _liquid), ("walls", _walls), ("mixer", _mixer), ("spheres", _spheres)):
+        for suffix, build in (("liquid", _liquid), ("walls", _walls),
+                              ("mixer_solids", lambda f, io: _mixer_frames(f, io, True)),
+                              ("mixer_liquid", lambda f, io: _mixer_frames(f, io, False)), ("spheres", _spheres)):
             text = build(f, io)
             target = h5_path.with_name(f"{h5_path.stem}.{suffix}.xdmf")
             if text is None:
