@@ -6,6 +6,8 @@ layer. Dummy wall particles continue the same lattice behind the walls.
 """
 from __future__ import annotations
 
+import json
+
 import math
 
 import numpy as np
@@ -13,6 +15,8 @@ import numpy as np
 from sphdem import _core
 from sphdem.fill_mass import ring_fill_masses
 from sphdem.scene import SceneError
+from sphdem.solids import sphere_list
+from sphdem.solids_check import check_solids
 from sphdem.wall_particles import dummy_particles, ring_fill
 
 FLUID, BOUNDARY = 0, 1
@@ -235,6 +239,7 @@ def make_particles(scene: dict) -> dict:
     origin = scene["domain"]["lo"]
     walls = scene["walls"]
 
+    check_solids(scene, *sphere_list(scene))
     candidates = _lattice(scene["domain"]["lo"], scene["domain"]["hi"], origin, dx)
     in_region = np.zeros(len(candidates), bool)
     for region in liq["regions"]:
@@ -257,9 +262,11 @@ def make_particles(scene: dict) -> dict:
         # A lattice point closer than dx/2 to a wall would overlap it; keep the liquid fully inside.
         inside = np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)
         liquid, is_ring = liquid[inside], is_ring[inside]
-    if len(liquid) == 0:
-        raise SceneError("liquid.regions produce no particles inside the walls and domain "
-                         f"(particle_spacing = {dx} m)")
+    for k, region in enumerate(liq["regions"]):
+        # Named, not silently dropped: a region (e.g. wholly outside the domain) with no particle in it.
+        if not _inside_region(liquid, region).any():
+            raise SceneError(f"liquid.regions[{k}] gives no particle inside the domain and the walls "
+                             f"(particle_spacing = {dx} m): {json.dumps(region)}")
 
     lattice_mass = liq["rest_density"] / lattice_kernel_sum(dx, h)
     dummies = np.zeros((0, 3))

@@ -135,7 +135,11 @@ def main(argv=None) -> int:
                     print(view)
             return 0
         if args.command == "check":
-            print(json.dumps(scene_mod.load(args.scene), indent=2))
+            from sphdem.preflight import preflight
+            scene = scene_mod.load(args.scene)
+            summary = preflight(scene)  # every check a run makes before its first step
+            print(json.dumps(scene, indent=2))
+            print(f"sphdem: {args.scene}: ok: {summary}", file=sys.stderr)
             return 0
         if args.command == "calibrate":
             from sphdem.calibration import main as calibrate

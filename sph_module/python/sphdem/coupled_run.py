@@ -8,6 +8,7 @@ from pathlib import Path
 
 from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
+from sphdem.preflight import preflight
 from sphdem.yade.launcher import build_command, coupled_env, run_job
 
 REPO = Path(__file__).resolve().parents[3]
@@ -45,8 +46,7 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     if not (scene["solids"]["spheres"] or scene["solids"]["lattices"] or scene["solids"]["packing_file"]):
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")
-    if scene["dem"]["dt"] is None:
-        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    preflight(scene)  # every check the liquid side makes, before any program starts
     if scene["output"]["checkpoint_interval"] and scene["coupling"]["reach_update_steps"]:
         raise scene_mod.SceneError("output.checkpoint_interval > 0 cannot be combined with "
                                    "coupling.reach_update_steps > 0 in a YADE-coupled run (the exchanged list "

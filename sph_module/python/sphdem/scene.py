@@ -325,6 +325,8 @@ def validate(raw: dict) -> dict:
         raise SceneError(f"scene key 'time.courant' = {t['courant']}: must be <= 0.3 (paper's eq 24 range 0.1-0.3)")
     if t["max_dt"] is not None:
         t["max_dt"] = _number(t["max_dt"], "time.max_dt", positive=True, unit="s")
+    if isinstance(t["max_steps"], bool) or not isinstance(t["max_steps"], int) or t["max_steps"] < 1:
+        raise SceneError(f"scene key 'time.max_steps' = {t['max_steps']!r}: must be an integer >= 1")
     out = s["output"]
     if out["series_interval"] is None:
         out["series_interval"] = t["end"] / 200

@@ -17,6 +17,7 @@ from sphdem import scene as scene_mod
 from sphdem.liggghts import script
 from sphdem.liggghts.liquid import refuse_checkpoints
 from sphdem.mixer.geometry import MixerGeometry
+from sphdem.preflight import preflight
 from sphdem.solids import sphere_list
 from sphdem.yade.launcher import coupled_env, run_job
 
@@ -138,8 +139,7 @@ def run_coupled(scene_path: Path, out: Path, sets: dict, ranks: int = 1, timeout
     out.parent.mkdir(parents=True, exist_ok=True)
     resolved = resolved_scene_file(Path(scene_path).resolve(), sets, out)
     scene = scene_mod.load(resolved)
-    if scene["dem"]["dt"] is None:
-        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    preflight(scene)  # every check the liquid side makes, before any program starts
     refuse_checkpoints(scene, restart)  # before LIGGGHTS starts
     input_path = out.with_suffix(".in")
     input_path.write_text(coupled_script(scene, resolved, out))

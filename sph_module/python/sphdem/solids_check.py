@@ -1,0 +1,75 @@
+"""Checks of a scene's solid spheres before any DEM or liquid step: every centre and radius finite, every
+sphere inside the domain and on the open side of every wall, and no two spheres overlapping more than
+START_OVERLAP_LIMIT. A DEM contact pushes an overlap apart with its spring: an overlap far above the one
+the contact was designed for stores that much more elastic energy and launches the spheres on the first
+step, so a scene with one is refused by name rather than run."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from sphdem.scene import SceneError
+
+# Overlap allowed at the start, as a fraction of the smaller diameter: the overlap the mixer's contact is
+# designed for at its fastest impact (1 %, sphdem/mixer/contact.py). Settled beds start far below it
+# (0.02-0.04 % measured on the default and the paper-size fills).
+START_OVERLAP_LIMIT = 0.01
+
+
+def _labeller(scene: dict):
+    """Names sphere k of solids.sphere_list's order by the scene key it came from."""
+    sol = scene["solids"]
+    n_packed = 0
+    if sol["packing_file"]:
+        with np.load(sol["packing_file"]) as bed:
+            n_packed = len(bed["radii"])
+    n_listed = len(sol["spheres"])
+
+    def label(k: int) -> str:
+        if k < n_packed:
+            return f"solids.packing_file sphere {k}"
+        if k < n_packed + n_listed:
+            return f"solids.spheres[{k - n_packed}]"
+        return f"solids.lattices sphere {k - n_packed - n_listed}"
+    return label
+
+
+def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
+    """Raises SceneError naming the first sphere (scene key) that breaks a rule, and the rule."""
+    if len(radii) == 0:
+        return
+    from sphdem.build import signed_distances  # build imports this module
+    label = _labeller(scene)
+    bad = np.flatnonzero(~(np.all(np.isfinite(centres), axis=1) & np.isfinite(radii) & (radii > 0)))
+    if len(bad):
+        k = int(bad[0])
+        raise SceneError(f"{label(k)}: centre {centres[k].tolist()} m, radius {radii[k]} m: must be finite, "
+                         "radius > 0")
+    lo, hi = np.array(scene["domain"]["lo"]), np.array(scene["domain"]["hi"])
+    periodic = np.array(scene["domain"]["periodic"], bool)
+    outside = np.any(((centres < lo) | (centres > hi)) & ~periodic, axis=1)
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise SceneError(f"{label(k)}: centre {centres[k].tolist()} m is outside the domain "
+                         f"{lo.tolist()} .. {hi.tolist()} m")
+    if scene["walls"]:
+        # Distance of each centre from each wall, > 0 on the liquid's (open) side; a sphere may touch a wall
+        # (distance R) and press into it by at most the start-overlap limit.
+        gap = signed_distances(centres, scene["walls"]) - radii[:, None] * (1 - 2 * START_OVERLAP_LIMIT)
+        k, w = np.unravel_index(np.argmin(gap), gap.shape)
+        if gap[k, w] < 0:
+            d = gap[k, w] + radii[k] * (1 - 2 * START_OVERLAP_LIMIT)
+            name = scene["walls"][w].get("name", f"walls[{w}]")
+            where = "behind" if d < 0 else "into"
+            raise SceneError(f"{label(int(k))} (radius {radii[k]} m) reaches {where} wall '{name}': its centre is "
+                             f"{d:.4g} m from it; at most {START_OVERLAP_LIMIT:g} of its diameter may overlap a wall")
+    tree = cKDTree(centres)
+    pairs = tree.query_pairs(2 * float(radii.max()), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        overlap = (radii[i] + radii[j] - np.linalg.norm(centres[i] - centres[j], axis=1)) / (2 * np.minimum(radii[i], radii[j]))
+        worst = int(np.argmax(overlap))
+        if overlap[worst] > START_OVERLAP_LIMIT:
+            a, b = sorted((int(i[worst]), int(j[worst])))
+            raise SceneError(f"{label(a)} and {label(b)} overlap by {overlap[worst]:.3g} of the smaller diameter "
+                             f"(at most {START_OVERLAP_LIMIT:g} at the start: the contact would launch them)")
