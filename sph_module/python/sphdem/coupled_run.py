@@ -9,7 +9,8 @@ from pathlib import Path
 from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.cli import overrides_from
 from sphdem.preflight import preflight
-from sphdem.yade.launcher import build_command, coupled_env, run_job
+from sphdem.job_report import report_failed_job
+from sphdem.yade.launcher import build_command, coupled_env, run_job_keeping_tail
 
 REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
@@ -67,8 +68,11 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"], yade_script=script,
                           liquid_checkpoint=liquid_checkpoint)
     print("[sphdem] " + " ".join(cmd), flush=True)
-    rc = run_job(cmd, env=env, cwd=REPO, timeout_s=timeout_s)
+    rc, tail = run_job_keeping_tail(cmd, env=env, cwd=REPO, timeout_s=timeout_s)
     if rc is None:  # mpirun, YADE and the fluid program were all stopped
-        print(f"[sphdem] coupled run killed after {timeout_s} s", file=sys.stderr)
+        print(f"[sphdem] coupled run killed after {timeout_s} s: "
+              f"{report_failed_job(124, '', out)}", file=sys.stderr)
         return 124
+    if rc != 0:
+        print(f"[sphdem] coupled run failed: {report_failed_job(rc, tail, out)}", file=sys.stderr, flush=True)
     return rc

@@ -15,12 +15,17 @@ ParaView views (XDMF text pointing into this file) are written beside it when th
 from __future__ import annotations
 
 import json
+import time
 
 import h5py
 import numpy as np
 
 import sphdem
 from sphdem.xdmf import write_xdmf
+
+# A run killed from outside (a dead peer, a kill -9) keeps what was flushed: at most this much wall time
+# of series samples is lost. A flush costs ~1 ms; samples come every few steps.
+FLUSH_INTERVAL_S = 2.0
 
 SERIES = ("time", "dt", "kinetic_energy", "potential_energy", "max_speed", "max_density_error",
           "mean_density_error", "neighbours_per_particle")
@@ -39,6 +44,7 @@ class ResultFile:
         checkpoint), the existing file cut back to those counts (a restarted run rewrites what came after
         its checkpoint)."""
         self.path = str(path)
+        self._last_flush = time.monotonic()
         if resume is not None:
             self.f = h5py.File(self.path, "a")
             self.f.attrs["status"] = "running"
@@ -86,6 +92,10 @@ class ResultFile:
         g = self.f["series"]
         for name in (*SERIES, "momentum"):
             append_row(g[name], diag[name])
+        now = time.monotonic()
+        if now - self._last_flush >= FLUSH_INTERVAL_S:
+            self.f.flush()
+            self._last_flush = now
 
     def _write_state(self, group, sim) -> None:
         fluid = np.asarray(sim.kind) == 0

@@ -11,6 +11,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -153,12 +154,36 @@ def run_job(cmd, *, env, cwd, timeout_s=None):
     """Runs an MPI job (or any command) in its own session with its output on ours; returns its exit code,
     or None when it ran past `timeout_s` and was stopped with everything below it (kill_job), so no rank
     is left running."""
-    proc = subprocess.Popen(cmd, env=env, cwd=cwd, start_new_session=True)
+    return run_job_keeping_tail(cmd, env=env, cwd=cwd, timeout_s=timeout_s)[0]
+
+
+def run_job_keeping_tail(cmd, *, env, cwd, timeout_s=None, tail_lines=400):
+    """run_job that also returns the last `tail_lines` lines the job wrote (stdout and stderr, each still
+    passed on to ours as it comes), where mpirun says which rank died and how: (exit code or None, tail)."""
+    import collections
+    import threading
+    proc = subprocess.Popen(cmd, env=env, cwd=cwd, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, errors="replace", bufsize=1)
+    tail = collections.deque(maxlen=tail_lines)
+
+    def tee(source, sink):
+        for line in source:
+            sink.write(line)
+            sink.flush()
+            tail.append(line)
+
+    threads = [threading.Thread(target=tee, args=(proc.stdout, sys.stdout), daemon=True),
+               threading.Thread(target=tee, args=(proc.stderr, sys.stderr), daemon=True)]
+    for t in threads:
+        t.start()
     try:
-        return proc.wait(timeout=timeout_s)
+        rc = proc.wait(timeout=timeout_s)
     except subprocess.TimeoutExpired:
         kill_job(proc)
-        return None
+        rc = None
+    for t in threads:
+        t.join(timeout=5.0)
+    return rc, "".join(tail)
 
 
 def run_coupled(yade_script, fluid_cmd, yade_args=(), *, timeout_s=300.0, check=True, cwd=None,
