@@ -109,6 +109,14 @@ def main(argv=None) -> int:
                      help="eq-29 C the U-tube must show (default 1/45, Kozeny-Carman)")
     c = sub.add_parser("check", help="validate a scene file and print it with defaults filled in")
     c.add_argument("scene", type=Path)
+    ys = sub.add_parser("yade", help="run your own YADE script coupled to the liquid of a scene "
+                                     "(sphdem.yade.user_script; example: yade_scripts/falling_spheres.py)")
+    ys.add_argument("script", type=Path, help="the YADE script (it calls sphdem.yade.attach)")
+    ys.add_argument("--scene", type=Path, default=None,
+                    help="the liquid's scene (default: SCRIPT.scene.json beside the script)")
+    ys.add_argument("--out", type=Path, default=None, help="HDF5 result (default out/SCRIPT.h5)")
+    ys.add_argument("--threads", type=int, default=1, help="YADE's OpenMP threads (-jN)")
+    ys.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
     vx = sub.add_parser("xdmf", help="write the ParaView views (XDMF) of HDF5 results; runs write them when they end")
     vx.add_argument("results", type=Path, nargs="+", metavar="RESULT.h5")
     k = sub.add_parser("keys", help="list every scene key with its default and unit")
@@ -125,6 +133,9 @@ def main(argv=None) -> int:
             else:
                 print_keys(scene_mod.SCHEMA)
             return 0
+        if args.command == "yade":
+            from sphdem.yade.user_script import run_user_script
+            return run_user_script(args.script, args.scene, args.out, args.threads, args.timeout)
         if args.command == "xdmf":
             from sphdem.xdmf import write_xdmf
             for path in args.results:

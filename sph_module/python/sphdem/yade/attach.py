@@ -86,6 +86,24 @@ def check_spheres(ids):
     return ids
 
 
+def _check_density(ids):
+    """FoamCoupling sends no masses: the liquid takes each sphere's mass as the scene's solids.density x
+    its volume (for the drag's relaxation). `sphdem yade` passes that density as SPHDEM_SOLID_DENSITY
+    [kg/m^3]; a sphere of another material would be relaxed with the wrong mass, so it is refused."""
+    expected = os.environ.get("SPHDEM_SOLID_DENSITY")
+    if not expected:
+        return
+    from yade import O
+    expected = float(expected)
+    bad = [(i, O.bodies[i].material.density) for i in ids
+           if abs(O.bodies[i].material.density - expected) > 1e-9 * expected]
+    if bad:
+        raise CouplingSetupError(
+            "sphere %d has material density %g kg/m^3, the liquid's scene says solids.density = %g: set "
+            "solids.density in the scene to your spheres' density (%d sphere(s) differ)"
+            % (bad[0][0], bad[0][1], expected, len(bad)))
+
+
 def couple(ids, label="fc", insert=True):
     """Create the FoamCoupling engine for the spheres ``ids`` and return it.
 
@@ -100,6 +118,7 @@ def couple(ids, label="fc", insert=True):
     from yade import O
     from yade.wrapper import FoamCoupling, NewtonIntegrator
     ids = check_spheres(ids)
+    _check_density(ids)
     fc = FoamCoupling(label=label)
     fc.isGaussianInterp = False
     fc.couplingModeParallel = False

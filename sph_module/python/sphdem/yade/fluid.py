@@ -37,7 +37,8 @@ def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | 
     reach_steps = scene["coupling"]["reach_update_steps"]
     reach_file = Path(str(out_path) + ".reach.npz")
     reach_file.unlink(missing_ok=True)  # a previous run's reach must not steer this one
-    max_radius = float(np.max(sphere_list(scene)[1]))
+    scene_radii = sphere_list(scene)[1]
+    max_radius = float(np.max(scene_radii)) if len(scene_radii) else 0.0  # a user's script: from its spheres
 
     def send(forces):
         peer.send_forces(np.hstack([forces, np.zeros_like(forces)]))  # torque ignored, as in the paper
@@ -50,8 +51,11 @@ def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | 
         if bodies is None:
             raise RuntimeError("YADE terminated before the first exchange")
         send(liquid.start(bodies))
-        # Sending the DEM's own step as the fluid dt makes YADE exchange every DEM step (interval 1).
-        dem_dt = peer.exchange_time_step(scene["dem"]["dt"])
+        max_radius = max(max_radius, float(bodies[:, 6].max()) if len(bodies) else 0.0)
+        # Sending the DEM's own step as the fluid dt makes YADE exchange every DEM step (interval 1). A
+        # user's own script (`sphdem yade`) sets O.dt itself: the smallest step gives interval 1 too, and
+        # YADE answers with its O.dt, which the liquid then follows.
+        dem_dt = peer.exchange_time_step(scene["dem"]["dt"] or sys.float_info.min)
     status, message = "completed", ""
     try:
         while True:
