@@ -243,7 +243,7 @@ void Simulation::begin_step() {
         if (shifting) x[k] += shift_[3 * i + k];
         u[k] = v[k] + half * a[k];  // v(n+1) estimate for the viscous terms
       }
-    } else {
+    } else if (p.moves_with_its_velocity(i)) {
       for (int k = 0; k < 3; ++k) x[k] += dt * v[k];  // boundary: prescribed motion
     }
     domain.wrap(x);

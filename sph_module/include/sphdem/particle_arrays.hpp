@@ -10,6 +10,9 @@ enum class ParticleKind : std::uint8_t {
   fluid = 0,     // integrated liquid particle
   boundary = 1,  // dummy wall particle: counted in density, pressure extrapolated (Adami et al. 2012),
                  // moved kinematically with its prescribed velocity
+  sliding_boundary = 2,  // dummy particle of a wall that slides along itself (a plane with a tangential
+                         // velocity, a lid): its velocity is the wall's surface velocity for the no-slip
+                         // terms, but it stays in place, as the surface it stands for does
 };
 
 struct ParticleArrays {
@@ -38,6 +41,9 @@ struct ParticleArrays {
   }
 
   bool is_fluid(std::size_t i) const { return kind[i] == static_cast<std::uint8_t>(ParticleKind::fluid); }
+  bool moves_with_its_velocity(std::size_t i) const {
+    return kind[i] != static_cast<std::uint8_t>(ParticleKind::sliding_boundary);
+  }
 };
 
 }  // namespace sphdem

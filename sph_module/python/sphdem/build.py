@@ -19,7 +19,7 @@ from sphdem.solids import sphere_list
 from sphdem.solids_check import check_solids
 from sphdem.wall_particles import dummy_particles, ring_fill
 
-FLUID, BOUNDARY = 0, 1
+FLUID, BOUNDARY, SLIDING_BOUNDARY = 0, 1, 2  # ParticleKind (particle_arrays.hpp)
 
 
 def lattice_kernel_sum(dx: float, h: float) -> float:
@@ -49,6 +49,8 @@ def wall_primitive(wall: dict) -> _core.WallPrimitive:
         w.point = np.array(wall["cylinder"]["center"])
         w.normal = np.array(wall["cylinder"]["axis"])
         w.radius = wall["cylinder"]["radius"]
+    if "velocity" in wall:
+        w.velocity = np.array(wall["velocity"])
     return w
 
 
@@ -300,7 +302,8 @@ def make_particles(scene: dict) -> dict:
             # stiff equation of state turns into a pressure deficit of tens of percent.
             dummies = hydrostatic_compression(dummies, scene, dx, reference=reference)
         parts.append(dummies)
-        kinds.append(np.full(len(dummies), BOUNDARY, np.uint8))
+        dummy_velocity, dummy_kind = _dummy_motion(dummies, walls)
+        kinds.append(dummy_kind)
 
     position = np.concatenate(parts)
     kind = np.concatenate(kinds)
@@ -309,8 +312,26 @@ def make_particles(scene: dict) -> dict:
     mass[:len(liquid)] = liquid_mass * liquid_fraction  # the liquid comes first
     velocity = np.zeros((n, 3))
     velocity[kind == FLUID] = liq["initial_velocity"]
+    if len(dummies):
+        velocity[len(liquid):] = dummy_velocity
     return {"position": position, "velocity": velocity, "mass": mass, "kind": kind,
             "id": np.arange(n, dtype=np.int64), "smoothing_length": h}
+
+
+def _dummy_motion(dummies: np.ndarray, walls: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity [m/s] and kind of each dummy particle: those of a sliding wall ('velocity') carry its
+    velocity and stay in place (SLIDING_BOUNDARY); the others are at rest. A dummy belongs to the wall it
+    lies deepest behind (in a corner, the wall whose surface it completes the liquid's supports of)."""
+    velocity = np.zeros((len(dummies), 3))
+    kind = np.full(len(dummies), BOUNDARY, np.uint8)
+    moving = [k for k, w in enumerate(walls) if "velocity" in w]
+    if moving:
+        owner = np.argmin(signed_distances(dummies, walls), axis=1)
+        for k in moving:
+            mine = owner == k
+            velocity[mine] = walls[k]["velocity"]
+            kind[mine] = SLIDING_BOUNDARY
+    return velocity, kind
 
 
 def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.SimulationConfig:

@@ -56,7 +56,8 @@ SCHEMA = {
         "count_seed": (1, "random seed of that choice"),
     },
     "walls": ([], "list of {'name', 'plane': {point, normal}}, {'name', 'cylinder': {center, axis, radius}} "
-                  "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box)"),
+                  "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box); a plane "
+                  "may carry 'velocity': [m/s] along itself (a sliding plate or lid)"),
     "wall_model": {
         "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
         "layers": (3, "dummy particle layers behind each wall (>= 2h/dx)"),
@@ -175,16 +176,31 @@ def _number(value, path: str, *, positive=False, nonnegative=False, unit="") -> 
     return float(value)
 
 
-def _shape(entry: dict, path: str, shapes: dict) -> tuple[str, dict]:
-    """A region or wall entry holds exactly one shape key (plus 'name' for walls)."""
+def _shape(entry: dict, path: str, shapes: dict, optional=("name",)) -> tuple[str, dict]:
+    """A region or wall entry holds exactly one shape key (plus, for walls, 'name' and 'velocity')."""
     if not isinstance(entry, dict):
         raise SceneError(f"scene key '{path}' must be an object")
     kinds = [k for k in entry if k in shapes]
-    extra = sorted(set(entry) - set(shapes) - {"name"})
+    extra = sorted(set(entry) - set(shapes) - set(optional))
     if len(kinds) != 1 or extra:
-        raise SceneError(f"scene key '{path}' must hold exactly one of {sorted(shapes)} (and optionally 'name'); got {sorted(entry)}")
+        raise SceneError(f"scene key '{path}' must hold exactly one of {sorted(shapes)} (and optionally "
+                         f"{' / '.join(repr(o) for o in optional)}); got {sorted(entry)}")
     kind = kinds[0]
     return kind, _fill(entry[kind], shapes[kind], f"{path}.{kind}")
+
+
+def _wall_velocity(value, kind: str, spec: dict, path: str) -> list:
+    """A wall's surface velocity [m/s]: a plane sliding along itself (a Couette plate, a cavity lid). Its
+    dummy particles then carry that velocity into the no-slip terms and stay in place, as the infinite
+    plane they stand for does; motion along the normal would need them regenerated, so it is refused."""
+    v = _vector(value, path)
+    if kind != "plane":
+        raise SceneError(f"scene key '{path}': only a plane wall may have a velocity (this one is a {kind})")
+    along_normal = sum(a * b for a, b in zip(v, spec["normal"]))
+    if abs(along_normal) > 1e-12 * max(1.0, math.sqrt(sum(a * a for a in v))):
+        raise SceneError(f"scene key '{path}' = {v}: must lie in the plane (its component along the "
+                         f"normal is {along_normal:g} m/s; a wall moving along its normal is not supported)")
+    return v
 
 
 REGION_SHAPES = {
@@ -270,7 +286,7 @@ def validate(raw: dict) -> dict:
     if not isinstance(s["walls"], list):
         raise SceneError("scene key 'walls' must be a list")
     for k, entry in enumerate(s["walls"]):
-        kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES)
+        kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES, optional=("name", "velocity"))
         p = f"walls[{k}].{kind}"
         name = str(entry.get("name", f"{kind}{k}"))
         if kind == "plane":
@@ -280,7 +296,10 @@ def validate(raw: dict) -> dict:
             spec = _box(spec, p)
         else:
             spec = _cylinder(spec, p, with_length=False)
-        walls.append({"name": name, kind: spec})
+        wall = {"name": name, kind: spec}
+        if entry.get("velocity") is not None:
+            wall["velocity"] = _wall_velocity(entry["velocity"], kind, spec, f"walls[{k}].velocity")
+        walls.append(wall)
     s["walls"] = walls
 
     wm = s["wall_model"]

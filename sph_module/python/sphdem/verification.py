@@ -13,7 +13,7 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.analysis import dam_break
-from sphdem.analysis.analytic import hydrostatic_pressure, poiseuille_startup
+from sphdem.analysis.analytic import couette_startup, hydrostatic_pressure, poiseuille_startup
 from sphdem.analysis.probes import interpolate
 from sphdem.output import read_snapshots
 from sphdem.run import run_scene
@@ -66,6 +66,30 @@ def poiseuille(layers: int, t_end: float, workdir: Path, plot: bool = False) -> 
         fig.savefig(summary["plot"], dpi=120)
         plt.close(fig)
     return summary
+
+
+def couette(layers: int, t_end: float, workdir: Path) -> dict:
+    """Velocity error of Couette start-up (studies/couette: the top plate slides at U = 1 mm/s from t = 0),
+    gap L = 1 mm resolved by `layers` particles: the largest |u - u_exact| / U over the particles, and the
+    L2 error relative to the exact profile, at every snapshot after the start."""
+    gap, speed, nu = 1e-3, 1e-3, 1e-6
+    dx = gap / layers
+    side = 10 * dx  # periodic sides must hold 3 neighbour cells of 2h + skin
+    scene = load("couette", {"liquid.particle_spacing": dx, "domain.hi": [side, side, gap],
+                             "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [side, side, gap]}}],
+                             "time.end": t_end, "output.snapshot_interval": t_end / 5})
+    out = Path(workdir) / f"couette_{layers}.h5"
+    result = run_scene(scene, out, quiet=True)
+    max_errors, l2_errors, times = [], [], []
+    for snap in read_snapshots(out)[1:]:
+        exact = couette_startup(snap["position"][:, 2], snap["time"], speed, nu, gap)
+        u = snap["velocity"][:, 0]
+        times.append(snap["time"])
+        max_errors.append(float(np.abs(u - exact).max() / speed))
+        l2_errors.append(float(np.sqrt(((u - exact) ** 2).sum() / (exact ** 2).sum())))
+    transverse = max(float(np.abs(snap["velocity"][:, 1:]).max()) for snap in read_snapshots(out)) / speed
+    return {"case": "couette", "layers": layers, "t_end": t_end, "status": result["status"], "times": times,
+            "max_error": max_errors, "l2_error": l2_errors, "transverse_speed": transverse, **_cost(result)}
 
 
 def hydrostatic(spacing: float, t_end: float, workdir: Path) -> dict:

@@ -22,6 +22,20 @@ def poiseuille_startup(z: np.ndarray, t: float, body_force: float, nu: float, ga
     return v
 
 
+def couette_startup(z: np.ndarray, t: float, plate_speed: float, nu: float, gap: float, terms: int = 400) -> np.ndarray:
+    """Velocity [m/s] of plane Couette flow started from rest: the plate at z = gap set moving at
+    `plate_speed` [m/s] at t = 0, the one at z = 0 at rest, kinematic viscosity nu [m^2/s] (separation of
+    variables on the diffusion equation u_t = nu u_zz):
+        u(z, t) = U z / L - sum_n 2 U / (n pi) (-1)^(n+1) sin(n pi z / L) exp(-n^2 pi^2 nu t / L^2)
+    """
+    z = np.asarray(z, float)
+    u = plate_speed * z / gap
+    for n in range(1, terms + 1):
+        u -= (2 * plate_speed / (n * math.pi) * (-1) ** (n + 1) * np.sin(n * math.pi * z / gap)
+              * math.exp(-n * n * math.pi ** 2 * nu * t / gap ** 2))
+    return u
+
+
 def hydrostatic_pressure(z: np.ndarray, surface_height: float, rest_density: float, g: float) -> np.ndarray:
     """rho0 g (H - z) [Pa]."""
     return rest_density * g * (surface_height - np.asarray(z, float))
