@@ -30,16 +30,22 @@ def _cost(result: dict) -> dict:
             "us_per_liquid_particle_step": result["us_per_liquid_particle_step"], "n_liquid": result["n_liquid"]}
 
 
+def _run_between_plates(case: str, gap: float, layers: int, t_end: float, workdir: Path) -> tuple[Path, dict]:
+    """Runs studies/<case> (liquid between two plates, periodic in x and y) with the gap [m] resolved by
+    `layers` particles, five snapshots; returns (result file, run result)."""
+    dx = gap / layers
+    side = 10 * dx  # periodic sides must hold 3 neighbour cells of 2h + skin
+    scene = load(case, {"liquid.particle_spacing": dx, "domain.hi": [side, side, gap],
+                        "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [side, side, gap]}}],
+                        "time.end": t_end, "output.snapshot_interval": t_end / 5})
+    out = Path(workdir) / f"{case}_{layers}.h5"
+    return out, run_scene(scene, out, quiet=True)
+
+
 def poiseuille(layers: int, t_end: float, workdir: Path, plot: bool = False) -> dict:
     """L2 velocity error of body-force driven Poiseuille flow, gap L = 1 mm resolved by `layers` particles."""
     gap, force, nu = 1e-3, 2e-4, 1e-6
-    dx = gap / layers
-    side = 10 * dx  # periodic sides must hold 3 neighbour cells of 2h + skin
-    scene = load("poiseuille", {"liquid.particle_spacing": dx, "domain.hi": [side, side, gap],
-                                "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [side, side, gap]}}],
-                                "time.end": t_end, "output.snapshot_interval": t_end / 5})
-    out = Path(workdir) / f"poiseuille_{layers}.h5"
-    result = run_scene(scene, out, quiet=True)
+    out, result = _run_between_plates("poiseuille", gap, layers, t_end, workdir)
     snaps = read_snapshots(out)
     errors = []
     for snap in snaps[1:]:
@@ -73,13 +79,7 @@ def couette(layers: int, t_end: float, workdir: Path) -> dict:
     gap L = 1 mm resolved by `layers` particles: the largest |u - u_exact| / U over the particles, and the
     L2 error relative to the exact profile, at every snapshot after the start."""
     gap, speed, nu = 1e-3, 1e-3, 1e-6
-    dx = gap / layers
-    side = 10 * dx  # periodic sides must hold 3 neighbour cells of 2h + skin
-    scene = load("couette", {"liquid.particle_spacing": dx, "domain.hi": [side, side, gap],
-                             "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [side, side, gap]}}],
-                             "time.end": t_end, "output.snapshot_interval": t_end / 5})
-    out = Path(workdir) / f"couette_{layers}.h5"
-    result = run_scene(scene, out, quiet=True)
+    out, result = _run_between_plates("couette", gap, layers, t_end, workdir)
     max_errors, l2_errors, times = [], [], []
     for snap in read_snapshots(out)[1:]:
         exact = couette_startup(snap["position"][:, 2], snap["time"], speed, nu, gap)
