@@ -5,6 +5,7 @@ docs/validation.md.
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -90,6 +91,58 @@ def couette(layers: int, t_end: float, workdir: Path) -> dict:
     transverse = max(float(np.abs(snap["velocity"][:, 1:]).max()) for snap in read_snapshots(out)) / speed
     return {"case": "couette", "layers": layers, "t_end": t_end, "status": result["status"], "times": times,
             "max_error": max_errors, "l2_error": l2_errors, "transverse_speed": transverse, **_cost(result)}
+
+
+def ghia_re100() -> dict:
+    """Ghia, Ghia & Shin (1982) at Re = 100 (studies/lid_driven_cavity/reference/ghia1982_re100.csv):
+    {'u_vertical': (heights, u / U), 'v_horizontal': (x, v / U)}, positions over the side length."""
+    rows = [line.split(",") for line in (STUDIES / "lid_driven_cavity" / "reference" / "ghia1982_re100.csv")
+            .read_text().splitlines() if line and not line.startswith("#")][1:]
+    out = {}
+    for name in ("u_vertical", "v_horizontal"):
+        pts = [(float(p), float(v)) for n, p, v in rows if n == name]
+        out[name] = (np.array([p for p, _ in pts]), np.array([v for _, v in pts]))
+    return out
+
+
+def lid_driven_cavity(layers: int, t_end: float, workdir: Path, average_last: int = 3) -> dict:
+    """Lid-driven cavity at Re = 100 (studies/lid_driven_cavity), the side L = 1 m resolved by `layers`
+    particles, against Ghia, Ghia & Shin (1982): u along the vertical centreline and the vertical
+    velocity along the horizontal centreline, kernel-interpolated at the table's interior points from the
+    last `average_last` snapshots (1 s apart) averaged. Returns the largest deviation of each over the lid
+    speed (errors in units of U, as the table gives them)."""
+    dx = 1.0 / layers
+    side = 10 * dx  # periodic thickness: 3 neighbour cells of 2h + skin
+    scene = load("lid_driven_cavity", {"liquid.particle_spacing": dx, "domain.hi": [1.0, side, 1.0],
+                                       "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [1.0, side, 1.0]}}],
+                                       "time.end": t_end, "output.snapshot_interval": 1.0})
+    out = Path(workdir) / f"lid_driven_cavity_{layers}.h5"
+    result = run_scene(scene, out, quiet=True)
+    return {"case": "lid_driven_cavity", "layers": layers, "t_end": t_end, "status": result["status"],
+            **cavity_centrelines(out, average_last), **_cost(result)}
+
+
+def cavity_centrelines(result_file: Path, average_last: int = 3) -> dict:
+    """The centreline velocities of a lid-driven cavity result (unit square in x-z, periodic in y) at the
+    interior points of Ghia's tables, from its last `average_last` snapshots averaged, and the largest
+    deviation of each line over the lid speed (1 m/s)."""
+    with h5py.File(result_file, "r") as f:
+        h, m = f["parameters"].attrs["smoothing_length"], f["parameters"].attrs["particle_mass"]
+        side = json.loads(f.attrs["scene"])["domain"]["hi"][1]
+    snaps = read_snapshots(result_file)[-average_last:]
+    ghia = ghia_re100()
+    found = {"averaged_times": [s["time"] for s in snaps]}
+    for name, axis_along, component in (("u_vertical", 2, 0), ("v_horizontal", 0, 2)):
+        positions, reference = ghia[name]
+        inside = (positions > 0) & (positions < 1)
+        probes = np.full((inside.sum(), 3), 0.5)
+        probes[:, 1] = 0.5 * side
+        probes[:, axis_along] = positions[inside]
+        values = np.mean([interpolate(probes, s["position"], s["velocity"][:, component], m / s["density"], h)
+                          for s in snaps], axis=0)
+        found[name] = {"positions": positions[inside].tolist(), "sph": values.tolist(),
+                       "ghia": reference[inside].tolist(), "max_error": float(np.max(np.abs(values - reference[inside])))}
+    return found
 
 
 def hydrostatic(spacing: float, t_end: float, workdir: Path) -> dict:
