@@ -31,6 +31,7 @@ from sphdem.coupling_setup import make_coupling
 from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
 from sphdem.coupled_recorder import CoupledRecorder
 from sphdem.output import ResultFile
+from sphdem.wall_motion import RotatingWalls
 
 
 def log(msg: str) -> None:
@@ -64,6 +65,9 @@ class CoupledLiquid:
         self.result_file.f.attrs["dem_backend"] = backend
         self.side = (MixerFluidSide(scene, self.sim, self.result_file, len(scene["walls"]), resume=bool(saved))
                      if scene["mixer"] is not None else None)
+        self.moving = RotatingWalls(scene)  # the scene's rotating walls (the mixer's blades: self.side)
+        if self.moving:
+            self.moving.place(self.sim, self.sim.time)
         # Sub-steps keep the automatic safety margin C / 0.3, and at least 10 % below the limit: the limit
         # is taken once per DEM step and may fall during its sub-steps (at C = 0.3 they would sit on it).
         self.courant_ratio = min(scene["time"]["courant"] / 0.3, 0.9)
@@ -289,6 +293,8 @@ class CoupledLiquid:
         self.sim.begin_step()
         if self.side:
             self.side.move_blades(self.sim, t_new)
+        if self.moving:
+            self.moving.place(self.sim, t_new)
 
     def _set_spheres(self, bodies: np.ndarray) -> None:
         """Hands the coupling the spheres within reach of the liquid: a sphere whose centre lies farther

@@ -8,6 +8,7 @@ from pathlib import Path
 from sphdem import _core, checkpoint
 from sphdem.build import make_simulation
 from sphdem.output import ResultFile
+from sphdem.wall_motion import RotatingWalls
 
 
 class RunResult(dict):
@@ -48,6 +49,9 @@ def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False
         sim, particles = make_simulation(scene)
         result_file = ResultFile(path, scene, particles, sim)
         next_series, next_snap, next_ckpt = 0.0, 0.0, ckpt_dt
+    moving = RotatingWalls(scene)
+    if moving:
+        moving.place(sim, sim.time)
     n_liquid = int((particles["kind"] == 0).sum())
     end = scene["time"]["end"]
     max_steps = scene["time"]["max_steps"]
@@ -82,7 +86,10 @@ def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False
                 status, message = "stopped", f"time.max_steps = {max_steps} reached at t = {sim.time} s"
                 break
             target = min(next_series, next_snap if snap_dt > 0 else end, next_ckpt if ckpt_dt > 0 else end, end)
-            sim.advance(target, max_steps - sim.step_count)
+            if moving:
+                moving.advance(sim, target, max_steps - sim.step_count)
+            else:
+                sim.advance(target, max_steps - sim.step_count)
             now = wallclock.perf_counter()
             if not quiet and now - last_progress >= out_cfg["progress_interval"]:
                 _progress(sim, end, n_liquid, start, stream)

@@ -57,7 +57,8 @@ SCHEMA = {
     },
     "walls": ([], "list of {'name', 'plane': {point, normal}}, {'name', 'cylinder': {center, axis, radius}} "
                   "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box); a plane "
-                  "may carry 'velocity': [m/s] along itself (a sliding plate or lid)"),
+                  "may carry 'velocity': [m/s] along itself (a sliding plate or lid); a box_outside may carry 'rotation': "
+                  "{centre, axis, omega, ramp_time, start_time, stop_time} (a paddle; wall_model spring_dashpot)"),
     "wall_model": {
         "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
         "layers": (3, "dummy particle layers behind each wall (>= 2h/dx)"),
@@ -189,6 +190,32 @@ def _shape(entry: dict, path: str, shapes: dict, optional=("name",)) -> tuple[st
     return kind, _fill(entry[kind], shapes[kind], f"{path}.{kind}")
 
 
+ROTATION_KEYS = {
+    "centre": (REQUIRED, "a point on the rotation axis [m]"),
+    "axis": ([0, 0, 1], "unit rotation axis (omega > 0 turns counter-clockwise seen from its tip)"),
+    "omega": (REQUIRED, "angular velocity after the ramp [rad/s]"),
+    "ramp_time": (0.0, "linear ramp of omega from 0 [s]"),
+    "start_time": (0.0, "at rest until then [s]"),
+    "stop_time": (None, "at rest from then on [s]; null = never"),
+}
+
+
+def _rotation(value, path: str) -> dict:
+    """A box that turns about an axis on a schedule (the mixer's BladeSchedule): its lo/hi give its pose at
+    t = 0; the liquid's walls follow it every step (sphdem.wall_motion)."""
+    r = _fill(value, ROTATION_KEYS, path)
+    out = {"centre": _vector(r["centre"], path + ".centre"),
+           "axis": _unit(_vector(r["axis"], path + ".axis"), path + ".axis"),
+           "omega": _number(r["omega"], path + ".omega", unit="rad/s"),
+           "ramp_time": _number(r["ramp_time"], path + ".ramp_time", nonnegative=True, unit="s"),
+           "start_time": _number(r["start_time"], path + ".start_time", nonnegative=True, unit="s"),
+           "stop_time": None if r["stop_time"] is None else _number(r["stop_time"], path + ".stop_time",
+                                                                    nonnegative=True, unit="s")}
+    if out["stop_time"] is not None and out["stop_time"] < out["start_time"]:
+        raise SceneError(f"scene key '{path}.stop_time' = {out['stop_time']}: must be >= start_time = {out['start_time']}")
+    return out
+
+
 def _wall_velocity(value, kind: str, spec: dict, path: str) -> list:
     """A wall's surface velocity [m/s]: a plane sliding along itself (a Couette plate, a cavity lid). Its
     dummy particles then carry that velocity into the no-slip terms and stay in place, as the infinite
@@ -286,7 +313,7 @@ def validate(raw: dict) -> dict:
     if not isinstance(s["walls"], list):
         raise SceneError("scene key 'walls' must be a list")
     for k, entry in enumerate(s["walls"]):
-        kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES, optional=("name", "velocity"))
+        kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES, optional=("name", "velocity", "rotation"))
         p = f"walls[{k}].{kind}"
         name = str(entry.get("name", f"{kind}{k}"))
         if kind == "plane":
@@ -299,12 +326,21 @@ def validate(raw: dict) -> dict:
         wall = {"name": name, kind: spec}
         if entry.get("velocity") is not None:
             wall["velocity"] = _wall_velocity(entry["velocity"], kind, spec, f"walls[{k}].velocity")
+        if entry.get("rotation") is not None:
+            if kind != "box_outside" or "velocity" in wall:
+                raise SceneError(f"scene key 'walls[{k}].rotation': only a box_outside wall without a velocity "
+                                 f"may rotate (this one is a {kind}{' with a velocity' if 'velocity' in wall else ''})")
+            wall["rotation"] = _rotation(entry["rotation"], f"walls[{k}].rotation")
         walls.append(wall)
     s["walls"] = walls
 
     wm = s["wall_model"]
     if wm["type"] not in ("dummy_particles", "spring_dashpot"):
         raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: must be 'dummy_particles' or 'spring_dashpot'")
+    rotating = [w["name"] for w in walls if "rotation" in w]
+    if rotating and wm["type"] != "spring_dashpot":
+        raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: a rotating wall ({rotating[0]!r}) needs "
+                         "'spring_dashpot' (dummy particles cannot follow a rotation)")
     if not isinstance(wm["layers"], int) or wm["layers"] < 1:
         raise SceneError(f"scene key 'wall_model.layers' = {wm['layers']!r}: must be an integer >= 1")
     needed = math.ceil(2 * liq["smoothing_length_factor"])

@@ -1,0 +1,73 @@
+"""A box wall that turns on a schedule (scene key walls[k].rotation; studies/rotating_paddle): the
+engine's wall follows the schedule's angle and angular velocity, no liquid gets into the paddle while it
+turns, and it stirs the liquid its way. (The wall model here, spring-dashpot, is not free-slip for the
+viscous term: a liquid set in rigid rotation in the same cylinder without the paddle spins down within
+0.2 s, so the stirred state is not rigid rotation and is not compared with one.)"""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import load_scene
+from sphdem.build import make_simulation
+from sphdem.mixer.schedule import BladeSchedule
+from sphdem.output import read_snapshots
+from sphdem.run import run_scene
+from sphdem.scene import SceneError
+from sphdem.wall_motion import RotatingWalls
+
+
+def test_the_engines_wall_follows_the_schedule():
+    scene = load_scene("rotating_paddle")
+    sim, _ = make_simulation(scene)
+    moving = RotatingWalls(scene)
+    schedule = BladeSchedule(2.0, 0.1, 0.0)
+    for t in (0.0, 0.05, 0.1, 0.37):
+        moving.place(sim, t)
+        w = sim.config.walls[3]
+        theta = schedule.angle(t)
+        assert np.allclose(np.asarray(w.axes)[:, 0], [math.cos(theta), math.sin(theta), 0.0], atol=1e-12)
+        assert np.allclose(np.asarray(w.angular_velocity), [0, 0, schedule.angular_velocity(t)], atol=1e-12)
+        assert np.allclose(np.asarray(w.point), [0, 0, 0.025], atol=1e-12)  # the paddle turns about its centre line
+
+
+def _paddle_frame(x, t):
+    theta = BladeSchedule(2.0, 0.1, 0.0).angle(t)
+    c, s = math.cos(theta), math.sin(theta)
+    return np.stack([c * x[:, 0] + s * x[:, 1], -s * x[:, 0] + c * x[:, 1], x[:, 2] - 0.025], axis=1)
+
+
+@pytest.fixture(scope="module")
+def stirred(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paddle") / "paddle.h5"
+    assert run_scene(load_scene("rotating_paddle"), out, quiet=True)["status"] == "completed"
+    return read_snapshots(out)
+
+
+def test_no_liquid_gets_into_the_turning_paddle(stirred):
+    # Half sizes 35 x 4 x 21 mm; a particle more than a quarter spacing (1.25 mm) inside a face would mean
+    # the contact acts on a pose the paddle no longer has.
+    for snap in stirred:
+        local = np.abs(_paddle_frame(snap["position"], snap["time"]))
+        inside = np.all(local < np.array([0.035, 0.004, 0.021]) - 0.00125, axis=1)
+        assert not inside.any(), (snap["time"], int(inside.sum()))
+
+
+def test_the_paddle_stirs_the_liquid_its_way(stirred):
+    # The liquid's angular momentum about the axis, over that of rigid rotation with the paddle: it
+    # follows the paddle's sense and reaches a lasting share (measured 0.03 at the end of the ramp, 0.27
+    # at 0.2 s, 0.53-0.56 from 0.3 s on: the paddle's drive against the walls' drag).
+    share = []
+    for snap in stirred[1:]:
+        x, v = snap["position"], snap["velocity"]
+        share.append((x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]).sum() / (2.0 * (x[:, 0] ** 2 + x[:, 1] ** 2).sum()))
+    assert all(s > 0 for s in share)
+    assert 0.4 < np.mean(share[-4:]) < 0.8
+
+
+def test_only_a_box_with_spring_dashpot_walls_may_rotate():
+    with pytest.raises(SceneError, match="needs 'spring_dashpot'"):
+        load_scene("rotating_paddle", wall_model__type="dummy_particles")
+    with pytest.raises(SceneError, match="only a box_outside wall without a velocity may rotate"):
+        load_scene("rotating_paddle", walls=[{"plane": {"point": [0, 0, 0], "normal": [0, 0, 1]},
+                                              "rotation": {"centre": [0, 0, 0], "omega": 1.0}}])
