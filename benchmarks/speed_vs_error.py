@@ -209,7 +209,7 @@ def run_point(case: str, s: dict, workdir: str, t_end: float) -> dict:
     elif case == "settling":
         from sphdem import verification
         from sphdem.analysis import settling
-        from sphdem.cli import overrides_from
+        from sphdem.scene import overrides_from
         from sphdem.coupled_run import run_coupled_scene
         sets = [f"liquid.particle_spacing={s['spacing']}", f"dem.dt={s['dem_dt']}"]
         h5 = workdir / "settling.h5"

@@ -111,7 +111,7 @@ def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit, dem):
     # measured.
     # The bed is the default contact's (mixer.refill = never): settling it with k_n = 7e7 would take 3e5 steps.
     bed = tmp_path / "bed.packing.npz"
-    from sphdem.cli import overrides_from
+    from sphdem.scene import overrides_from
     from sphdem.mixer.experiment import prepare_packing
     prepare_packing(MIXER_SCENE, overrides_from(TINY), bed, dem=dem)
     sets = [f"mixer.packing_file=\"{bed}\"", "mixer.refill=\"never\""]

@@ -69,7 +69,7 @@ def test_plots_are_written(tiny_run):
 
 def test_packing_is_reused_when_only_the_liquid_changes(tiny_run, capsys):
     from sphdem.mixer.experiment import prepare_packing
-    from sphdem.cli import overrides_from
+    from sphdem.scene import overrides_from
     packing = tiny_run.with_suffix(".packing.npz")
     before = packing.stat().st_mtime
     prepare_packing(SCENE, overrides_from(TINY + ["liquid.kinematic_viscosity=1.0"]), packing)

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from sphdem import coupled_checkpoint, scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.solids import sphere_list
 from sphdem.yade import attach, dem_checkpoint
 

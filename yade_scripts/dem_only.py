@@ -6,7 +6,7 @@ import sys
 import time
 
 from sphdem import scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.solids import sphere_list
 
 from yade import O, utils

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from sphdem import scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.mixer import yade_build
 from sphdem.mixer.filling import bed_at_rest, fill_positions
 from sphdem.mixer.geometry import MixerGeometry

@@ -10,7 +10,7 @@ import sys
 import time
 
 from sphdem import coupled_checkpoint, scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.mixer import yade_build
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from sphdem import scene as scene_mod
 from sphdem.analysis import settling
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.coupled_run import run_coupled_scene
 from sphdem.solids import CALIBRATION_FILE, UNCALIBRATED
 

@@ -8,25 +8,12 @@ import sys
 from pathlib import Path
 
 from sphdem import _core, scene as scene_mod
+from sphdem.scene import overrides_from
 from sphdem.run import run_scene
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_SCENE = REPO / "studies" / "dam_break" / "scene.json"
 MIXER_SCENE = REPO / "studies" / "mixer" / "scene.json"
-
-
-def overrides_from(pairs: list[str]) -> dict:
-    """--set KEY=VALUE pairs as a dict; values are JSON where they parse, else strings."""
-    out = {}
-    for pair in pairs:
-        if "=" not in pair:
-            raise SystemExit(f"--set expects key=value, got {pair!r}")
-        key, text = pair.split("=", 1)
-        try:
-            out[key] = json.loads(text)
-        except json.JSONDecodeError:
-            out[key] = text
-    return out
 
 
 def print_keys(schema: dict, prefix: str = "") -> None:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from sphdem import coupled_checkpoint, scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.preflight import preflight
 from sphdem.job_report import report_failed_job
 from sphdem.yade.launcher import build_command, coupled_env, run_job_keeping_tail

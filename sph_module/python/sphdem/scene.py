@@ -456,6 +456,21 @@ def load(path: str | Path, overrides: dict | None = None) -> dict:
     return validate(raw)
 
 
+def overrides_from(pairs: list[str]) -> dict:
+    """--set KEY=VALUE pairs as a dict of scene overrides; values are JSON where they parse, else strings.
+    (Here, not in the CLI, so the layers below the command line can take overrides without importing it.)"""
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise SystemExit(f"--set expects key=value, got {pair!r}")
+        key, text = pair.split("=", 1)
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
 def set_dotted(raw: dict, dotted: str, value) -> None:
     keys = dotted.split(".")
     node = raw

@@ -26,7 +26,7 @@ import h5py
 import numpy as np
 
 from sphdem import coupled_checkpoint, scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 
 REPO = Path(__file__).resolve().parents[3]
 

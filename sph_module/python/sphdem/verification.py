@@ -197,7 +197,7 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
     import time as wallclock
 
     from sphdem.analysis import u_tube as analysis
-    from sphdem.cli import overrides_from
+    from sphdem.scene import overrides_from
     from sphdem.coupled_run import run_coupled_scene
 
     workdir = Path(workdir)

@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from sphdem import scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.mixer.scene_section import expand
 
 REPO = Path(__file__).resolve().parents[4]

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from sphdem import _core, coupled_checkpoint, scene as scene_mod
-from sphdem.cli import overrides_from
+from sphdem.scene import overrides_from
 from sphdem.coupled_liquid import CoupledLiquid, log
 from sphdem.reach import cell_width, write_occupancy
 from sphdem.solids import sphere_list
