@@ -1,8 +1,9 @@
 """A box wall that turns on a schedule (scene key walls[k].rotation; studies/rotating_paddle): the
 engine's wall follows the schedule's angle and angular velocity, no liquid gets into the paddle while it
-turns, and it stirs the liquid its way. (The wall model here, spring-dashpot, is not free-slip for the
-viscous term: a liquid set in rigid rotation in the same cylinder without the paddle spins down within
-0.2 s, so the stirred state is not rigid rotation and is not compared with one.)"""
+turns, and it stirs the liquid its way; the mixer's blades use the same mechanism. (The wall model here,
+spring-dashpot, is not free-slip for the viscous term: a liquid set in rigid rotation in the same
+cylinder without the paddle spins down within 0.2 s, so the stirred state is not rigid rotation and is
+not compared with one.)"""
 import math
 
 import numpy as np
@@ -71,3 +72,28 @@ def test_only_a_box_with_spring_dashpot_walls_may_rotate():
     with pytest.raises(SceneError, match="only a box_outside wall without a velocity may rotate"):
         load_scene("rotating_paddle", walls=[{"plane": {"point": [0, 0, 0], "normal": [0, 0, 1]},
                                               "rotation": {"centre": [0, 0, 0], "omega": 1.0}}])
+
+
+def test_the_mixers_blades_are_rotating_walls_on_the_blade_schedule():
+    # The mixer's blades are one use of the same mechanism: turned from their start pose about the
+    # vessel axis, they stand where the blade geometry puts them at the schedule's angle (to round-off).
+    from sphdem.mixer.fluid_side import blade_walls
+    from sphdem.mixer.geometry import MixerGeometry
+    scene = load_scene("mixer")
+    geo, schedule = MixerGeometry.from_scene(scene["mixer"]), BladeSchedule.from_scene(scene["mixer"])
+    rotor = RotatingWalls.about_axis(list(enumerate(blade_walls(scene))), geo.axis_point, [0, 0, 1], schedule,
+                                     schedule.initial_angle)
+
+    class Recorder:
+        walls = {}
+
+        def set_wall(self, index, w):
+            self.walls[index] = (np.array(w.point), np.array(w.axes), np.array(w.angular_velocity))
+
+    seen = Recorder()
+    for t in (0.0, 0.3, 1.0, 2.2):
+        rotor.place(seen, t)
+        for k, (centre, axes, _) in enumerate(geo.blade_frames(schedule.angle(t))):
+            point, turned, omega = seen.walls[k]
+            assert np.abs(point - centre).max() < 1e-12 and np.abs(turned - axes).max() < 1e-12
+            assert omega[2] == schedule.angular_velocity(t)

@@ -20,26 +20,43 @@ def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 class RotatingWalls:
-    def __init__(self, scene: dict):
-        from sphdem.build import wall_primitive  # the engine's module, loaded only where walls move
+    """Box walls that turn rigidly about an axis on a schedule: each has its pose at the schedule's angle
+    `angle0` (centre, axes) and is turned from there by angle(t) - angle0 about the axis through `pivot`.
+    Built from a scene's walls[k].rotation entries, or (about_axis) for walls made elsewhere: the mixer's
+    blades are one use of it."""
+
+    def __init__(self, scene: dict | None = None):
         self.walls = []
+        if scene is None:
+            return
+        from sphdem.build import wall_primitive  # the engine's module, loaded only where walls move
         for index, wall in enumerate(scene["walls"]):
             if "rotation" in wall:
                 r = wall["rotation"]
-                primitive = wall_primitive(wall)
                 schedule = BladeSchedule(r["omega"], r["ramp_time"], r["start_time"], r["stop_time"])
-                self.walls.append((index, primitive, np.array(primitive.point, float), np.array(r["centre"], float),
-                                   np.array(r["axis"], float), schedule))
+                self._add(index, wall_primitive(wall), r["centre"], r["axis"], schedule, 0.0)
+
+    @classmethod
+    def about_axis(cls, indexed_walls, pivot, axis, schedule: BladeSchedule, angle0: float) -> "RotatingWalls":
+        """(engine index, WallPrimitive at the schedule's angle angle0 [rad]) pairs, all turning together."""
+        out = cls()
+        for index, primitive in indexed_walls:
+            out._add(index, primitive, pivot, axis, schedule, angle0)
+        return out
+
+    def _add(self, index, primitive, pivot, axis, schedule, angle0) -> None:
+        self.walls.append((index, primitive, np.array(primitive.point, float), np.array(primitive.axes, float),
+                           np.array(pivot, float), np.array(axis, float), schedule, float(angle0)))
 
     def __bool__(self) -> bool:
         return bool(self.walls)
 
     def place(self, sim, t: float) -> None:
-        """Every rotating wall at its pose and rigid velocity at time t [s]."""
-        for index, w, centre0, pivot, axis, schedule in self.walls:
-            turn = rotation_matrix(axis, schedule.angle(t))
+        """Every wall at its pose and rigid velocity at time t [s]."""
+        for index, w, centre0, axes0, pivot, axis, schedule, angle0 in self.walls:
+            turn = rotation_matrix(axis, schedule.angle(t) - angle0)
             w.point = pivot + turn @ (centre0 - pivot)
-            w.axes = turn
+            w.axes = turn @ axes0
             w.rotation_centre = pivot
             w.angular_velocity = axis * schedule.angular_velocity(t)
             sim.set_wall(index, w)

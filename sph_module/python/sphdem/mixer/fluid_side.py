@@ -27,6 +27,7 @@ from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
 from sphdem.output import append_row
+from sphdem.wall_motion import RotatingWalls
 
 
 COUPLING_STATS = ("sphere_solid_fraction", "drag_ratio", "lambda_equivalent", "liquid_solid_fraction")
@@ -58,6 +59,9 @@ class MixerFluidSide:
         self.schedule = BladeSchedule.from_scene(self.m)
         self.walls = blade_walls(scene)
         self.first = first_blade_wall
+        self.rotor = RotatingWalls.about_axis([(first_blade_wall + k, w) for k, w in enumerate(self.walls)],
+                                              self.geo.axis_point, [0.0, 0.0, 1.0], self.schedule,
+                                              self.schedule.initial_angle)
         bed = read_packing(scene["solids"]["packing_file"])
         self.species = bed["species"].astype(np.int8)
         self.rve = self.m["rve_size"]
@@ -94,12 +98,9 @@ class MixerFluidSide:
         self.group = g
 
     def move_blades(self, sim, t: float) -> None:
-        """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis."""
-        omega = self.schedule.angular_velocity(t)
-        for k, (centre, axes, _) in enumerate(self.geo.blade_frames(self.schedule.angle(t))):
-            w = self.walls[k]
-            w.point, w.axes, w.angular_velocity = centre, axes, [0.0, 0.0, omega]
-            sim.set_wall(self.first + k, w)
+        """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis
+        (rotating walls, sphdem.wall_motion, as any scene's turning box)."""
+        self.rotor.place(sim, t)
 
     def maybe_record(self, t: float, bodies: np.ndarray, sim, force: bool = False, coupling_stats=None) -> None:
         """A frame when the record interval has passed (or `force`: the final state). `coupling_stats`: a
