@@ -28,6 +28,18 @@ def _cmdline(pid: int) -> list[str]:
         return []
 
 
+def _state(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"
+
+
+def _alive(pid: int) -> bool:
+    return _state(pid) not in ("gone", "Z", "X")
+
+
 def _rank_pid(launcher_pid: int, side: str) -> int | None:
     for pid in _descendants(launcher_pid):
         args = _cmdline(pid)
@@ -73,5 +85,10 @@ def test_a_killed_side_is_named_and_the_results_are_closed(tmp_path, side, expec
         t_last = f["series/time"][-1]
     assert t_last > 0 and f"series to t = {t_last:.6g} s" in report[0]
     assert out.with_name("s.liquid.xdmf").exists()
-    time.sleep(1.0)
-    assert not [pid for pid in ranks.values() if os.path.exists(f"/proc/{pid}")]  # the survivor is gone too
+    # The survivor is gone too: mpirun ends it when its peer dies (a zombie awaiting its reaper counts as
+    # gone). Measured within 1 s of the launcher's return; 10 s still tells it from the liquid side's own
+    # 60 s silence timeout, which a survivor left to itself would run into.
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and [pid for pid in ranks.values() if _alive(pid)]:
+        time.sleep(0.1)
+    assert not [pid for pid in ranks.values() if _alive(pid)], {pid: _state(pid) for pid in ranks.values()}
