@@ -7,7 +7,6 @@ layer. Dummy wall particles continue the same lattice behind the walls.
 from __future__ import annotations
 
 import json
-
 import math
 
 import numpy as np
