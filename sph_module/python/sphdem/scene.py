@@ -6,22 +6,15 @@ description. Viscosity is always *kinematic* (m^2/s); the dynamic viscosity is r
 """
 from __future__ import annotations
 
-import copy
 import json
 import math
 from pathlib import Path
 
-from sphdem._core import ParameterError
-
-
-class SceneError(ParameterError):
-    """A scene file that cannot be run: the message names the key and the rule it broke."""
-
+from sphdem.scene_values import REQUIRED, SceneError  # noqa: F401 (re-exported: scene.SceneError)
+from sphdem.scene_values import fill_section as _fill, number as _number, vector3 as _vector
 
 # Schema: key -> (default, description). A dict value is a nested section; REQUIRED marks a key
 # without default. Lists of regions/walls are validated by their own functions.
-REQUIRED = object()
-
 SCHEMA = {
     "name": ("scene", "label used in output files"),
     "description": ("", "free text"),
@@ -130,51 +123,6 @@ SCHEMA = {
         "max_mach": (1.0, "|v|/c0 above which the run stops as unstable"),
     },
 }
-
-
-def _fill(section: dict, schema: dict, path: str) -> dict:
-    if not isinstance(section, dict):
-        raise SceneError(f"scene key '{path}' must be an object, got {type(section).__name__}")
-    unknown = sorted(set(section) - set(schema))
-    if unknown:
-        where = f"'{path}'" if path else "the top level"
-        raise SceneError(f"unknown scene key(s) {unknown} in {where}; allowed: {sorted(schema)}")
-    out = {}
-    for key, spec in schema.items():
-        full = f"{path}.{key}" if path else key
-        if isinstance(spec, dict):
-            out[key] = _fill(section.get(key, {}), spec, full)
-            continue
-        default, _ = spec
-        if key in section:
-            out[key] = section[key]
-        elif default is REQUIRED:
-            raise SceneError(f"scene key '{full}' is required ({spec[1]})")
-        else:
-            out[key] = copy.deepcopy(default)
-    return out
-
-
-def _vector(value, path: str) -> list[float]:
-    if not (isinstance(value, (list, tuple)) and len(value) == 3):
-        raise SceneError(f"scene key '{path}' must be a list of 3 numbers, got {value!r}")
-    try:
-        vec = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise SceneError(f"scene key '{path}' must be a list of 3 numbers, got {value!r}") from None
-    if not all(math.isfinite(v) for v in vec):
-        raise SceneError(f"scene key '{path}' must be finite, got {value!r}")
-    return vec
-
-
-def _number(value, path: str, *, positive=False, nonnegative=False, unit="") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SceneError(f"scene key '{path}' must be a finite number {unit}, got {value!r}")
-    if positive and not value > 0:
-        raise SceneError(f"scene key '{path}' = {value}: must be > 0 {unit}")
-    if nonnegative and not value >= 0:
-        raise SceneError(f"scene key '{path}' = {value}: must be >= 0 {unit}")
-    return float(value)
 
 
 def _shape(entry: dict, path: str, shapes: dict, optional=("name",)) -> tuple[str, dict]:

@@ -16,7 +16,7 @@ import numpy as np
 from sphdem.mixer.contact import CONTACT_SCHEMA, check_contact, resolve_contact
 from sphdem.mixer.geometry import MixerGeometry
 from sphdem.mixer.schedule import BladeSchedule
-from sphdem.scene import SceneError, _fill, _number, _vector
+from sphdem.scene_values import SceneError, fill_section as _fill, number as _number, vector3 as _vector
 
 MIXER_SCHEMA = {
     "vessel_diameter": (0.4, "[m] (Table 3)"),
