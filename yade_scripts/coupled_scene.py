@@ -13,6 +13,7 @@ import numpy as np
 
 from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.scene import overrides_from
+from sphdem.preflight import require_dem_dt
 from sphdem.solids import sphere_list
 from sphdem.yade import attach, dem_checkpoint
 
@@ -30,8 +31,7 @@ try:
     centres, radii = sphere_list(scene)
     if len(radii) == 0:
         raise scene_mod.SceneError("the scene has no solids: nothing to couple")
-    if scene["dem"]["dt"] is None:
-        raise scene_mod.SceneError("scene key 'dem.dt' is required for a coupled run (DEM time step [s])")
+    require_dem_dt(scene)
 except Exception as err:  # the fluid side validates the same scene; stop both with the message
     attach.abort(f"coupled_scene.py: {err}")
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.scene import overrides_from
-from sphdem.preflight import preflight
-from sphdem.job_report import report_failed_job
-from sphdem.yade.launcher import build_command, coupled_env, run_job_keeping_tail
+from sphdem.preflight import has_solids, preflight
+from sphdem.job_report import run_coupled_job
+from sphdem.yade.launcher import build_command, coupled_env
 
 REPO = Path(__file__).resolve().parents[3]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
@@ -44,7 +44,7 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
     # change meaning there.
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     scene = scene_mod.load(scene_path, overrides_from(sets))  # fail here, before MPI starts, on a bad scene
-    if not (scene["solids"]["spheres"] or scene["solids"]["lattices"] or scene["solids"]["packing_file"]):
+    if not has_solids(scene):
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")
     preflight(scene)  # every check the liquid side makes, before any program starts
@@ -67,12 +67,4 @@ def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: f
         coupled_checkpoint.remove_all(out)
     cmd = coupled_command(scene_path, out, sets, scene["dem"]["threads"], yade_script=script,
                           liquid_checkpoint=liquid_checkpoint)
-    print("[sphdem] " + " ".join(cmd), flush=True)
-    rc, tail = run_job_keeping_tail(cmd, env=env, cwd=REPO, timeout_s=timeout_s)
-    if rc is None:  # mpirun, YADE and the fluid program were all stopped
-        print(f"[sphdem] coupled run killed after {timeout_s} s: "
-              f"{report_failed_job(124, '', out)}", file=sys.stderr)
-        return 124
-    if rc != 0:
-        print(f"[sphdem] coupled run failed: {report_failed_job(rc, tail, out)}", file=sys.stderr, flush=True)
-    return rc
+    return run_coupled_job(cmd, env, REPO, timeout_s, out)

@@ -7,9 +7,12 @@ from __future__ import annotations
 import json
 import re
 import signal
+import sys
 from pathlib import Path
 
 import h5py
+
+from sphdem.yade.launcher import run_job_keeping_tail
 
 # Open MPI 4.1: "mpirun noticed that process rank 0 with PID 123 on node x exited on signal 9 (Killed)."
 # and, for a non-zero exit: "... process rank 1 with PID 123 on node x exited with status 3" or the
@@ -78,3 +81,17 @@ def report_failed_job(exit_code: int, output: str, result: Path, dem: str = "YAD
         from sphdem.xdmf import write_xdmf
         write_xdmf(result)  # what a finished run has beside it
     return f"{death}; the results in {result} end there: {where} (status '{status}')"
+
+
+def run_coupled_job(cmd: list[str], env: dict, cwd, timeout_s: float | None, result: Path) -> int:
+    """Runs a YADE-coupled MPI job with its output on ours; when it ends badly (or at the timeout, exit
+    124) says what died and where the results in `result` end (report_failed_job). Returns the exit code."""
+    print("[sphdem] " + " ".join(cmd), flush=True)
+    rc, tail = run_job_keeping_tail(cmd, env=env, cwd=cwd, timeout_s=timeout_s)
+    if rc is None:  # mpirun, YADE and the fluid program were all stopped
+        print(f"[sphdem] coupled run killed after {timeout_s} s: {report_failed_job(124, '', result)}",
+              file=sys.stderr, flush=True)
+        return 124
+    if rc != 0:
+        print(f"[sphdem] coupled run failed: {report_failed_job(rc, tail, result)}", file=sys.stderr, flush=True)
+    return rc

@@ -39,7 +39,9 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
     if len(radii) == 0:
         return
     from sphdem.build import signed_distances  # build imports this module
-    label = _labeller(scene)
+
+    def label(k: int) -> str:  # read the packing file's size only when a sphere must be named
+        return _labeller(scene)(k)
     bad = np.flatnonzero(~(np.all(np.isfinite(centres), axis=1) & np.isfinite(radii) & (radii > 0)))
     if len(bad):
         k = int(bad[0])

@@ -56,7 +56,7 @@ class _Heavy:
     (without a cell list ParaView's readers make points but no cells and draw nothing)."""
 
     def __init__(self, f: h5py.File, h5_name: str):
-        self.f, self.h5 = f, h5_name
+        self.h5 = h5_name
         if VIEWS in f:
             del f[VIEWS]
         self.views = f.create_group(VIEWS)

@@ -22,9 +22,9 @@ import sys
 from pathlib import Path
 
 from sphdem import scene as scene_mod
-from sphdem.job_report import report_failed_job
+from sphdem.job_report import run_coupled_job
 from sphdem.preflight import has_solids
-from sphdem.yade.launcher import build_command, coupled_env, run_job_keeping_tail
+from sphdem.yade.launcher import build_command, coupled_env
 
 
 
@@ -58,13 +58,7 @@ def run_user_script(script: Path, scene_path: Path | None, out: Path | None, thr
     env["SPHDEM_FLUID_OUT"] = str(out)
     cmd = build_command(script, fluid, yade_threads=threads,
                         export={"SPHDEM_SOLID_DENSITY": repr(float(scene["solids"]["density"]))})
-    print("[sphdem] " + " ".join(cmd), flush=True)
-    rc, tail = run_job_keeping_tail(cmd, env=env, cwd=script.parent, timeout_s=timeout_s)
-    if rc is None:
-        print(f"[sphdem] coupled run killed after {timeout_s} s: {report_failed_job(124, '', out)}", file=sys.stderr)
-        return 124
-    if rc != 0:
-        print(f"[sphdem] coupled run failed: {report_failed_job(rc, tail, out)}", file=sys.stderr, flush=True)
-    else:
+    rc = run_coupled_job(cmd, env, script.parent, timeout_s, out)
+    if rc == 0:
         print(f"[sphdem] results: {out}", flush=True)
     return rc
