@@ -3,17 +3,19 @@ add_library(sphdem_core STATIC
   src/neighbour_list.cpp
   src/fluid_forces.cpp
   src/density_summation.cpp
+  src/density_continuity.cpp
   src/dummy_boundary.cpp
   src/wall_contact.cpp
   src/time_step_control.cpp
   src/stability_check.cpp
   src/simulation.cpp
+  src/fluid_model.cpp
   src/implicit_viscosity.cpp
   src/particle_shifting.cpp
 )
 target_include_directories(sphdem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
-# -fno-math-errno lets sqrt compile to one instruction; finite-math stays on, so NaN checks work.
+# -fno-math-errno lets sqrt compile to one instruction; -ffinite-math-only stays off, so NaN checks work.
 target_compile_options(sphdem_core PRIVATE -O3 -fno-math-errno)
 
 # The extension is written next to the package sources so that `import sphdem` finds it

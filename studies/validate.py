@@ -31,20 +31,23 @@ def main(argv=None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        continuity = {"liquid.density.method": "continuity"}  # with delta-SPH diffusion (its default)
         rows.append(verification.hydrostatic(0.01, 0.5 if args.quick else 1.0, tmp))
+        rows.append(verification.hydrostatic(0.01, 0.5 if args.quick else 1.0, tmp, continuity, label="_continuity"))
         for layers in ((10, 20) if args.quick else (10, 20, 40)):
             rows.append(verification.poiseuille(layers, 0.5, tmp, plot=(layers == 20)))
         histories = {}
         for dx in ((0.02,) if args.quick else (0.02, 0.01)):
             rows.append(verification.dam_break_front(dx, 0.3, tmp, plot=False))
-            scene = verification.load("dam_break", {"liquid.particle_spacing": dx})
             histories[f"sphdem, dx = {dx * 1000:g} mm"] = dam_break.front_history(tmp / f"dam_break_{dx}.h5", 0.2, dx)
+            for label, sets in (("_continuity", continuity), ("_shifting", {"liquid.shifting.enabled": True})):
+                rows.append(verification.dam_break_front(dx, 0.3, tmp, plot=False, overrides=sets, label=label))
         dam_break.plot(histories, args.out / "dam_break_front.png")
         for row in rows:
             if row.get("plot"):
                 target = args.out / Path(row["plot"]).name
                 Path(row["plot"]).replace(target)
-                row["plot"] = str(target.relative_to(REPO))
+                row["plot"] = str(target.relative_to(REPO) if target.is_relative_to(REPO) else target)
             print(json.dumps({k: v for k, v in row.items() if not isinstance(v, list)}), flush=True)
     meta = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(), "cpu_count": os.cpu_count(),
             "omp_threads": os.environ.get("OMP_NUM_THREADS", "all"), "quick": args.quick}

@@ -21,11 +21,12 @@ def scene(**extra):
                       output__snapshot_interval=0.02, output__series_interval=0.005, **extra)
 
 
-@pytest.mark.parametrize("shifting", [False, True], ids=["plain", "shifting"])
-def test_restart_continues_bit_for_bit(tmp_path, shifting):
+@pytest.mark.parametrize("sets", [{}, {"liquid__shifting__enabled": True}, {"liquid__density__method": "continuity"}],
+                         ids=["plain", "shifting", "continuity"])
+def test_restart_continues_bit_for_bit(tmp_path, sets):
     # With particle shifting the restart rebuilds its sums from the checkpoint's positions, as the
-    # uninterrupted run had them from the step before: the two must stay identical.
-    sets = {"liquid__shifting__enabled": shifting}
+    # uninterrupted run had them from the step before: the two must stay identical. With continuity
+    # density the density is state, and its rate (the next half-kick's) comes from the checkpoint.
     whole = run_scene(scene(**sets), tmp_path / "whole.h5", quiet=True)
     assert whole["status"] == "completed"
     cut = tmp_path / "cut.h5"

@@ -10,21 +10,11 @@
 
 #include "sphdem/coupling/darcy.hpp"
 #include "sphdem/errors.hpp"
+#include "sphdem/pair_terms.hpp"  // eq 6 and eq 7: the liquid's own pair factors, with a sphere as partner j
 
 namespace sphdem::coupling {
 
 namespace {
-
-// The two pair factors of the core's pair_terms.hpp, written out here so the coupling does not follow
-// that header's calling conventions. F = (dW/dr)/r, so grad_i W_is = F x_is and x_is . grad_i W_is = F r^2.
-// eq 6: a_i += m_s * this * x_is
-inline double pressure_factor(double p_over_rho2_i, double p_over_rho2_s, double F) {
-  return -(p_over_rho2_i + p_over_rho2_s) * F;
-}
-// eq 7 (Lo & Shao form): a_i += m_s * this * (u_i - U_s)
-inline double laminar_viscosity_factor(double nu, double r2, double F, double inv_rho_sum, double inv_r2_eta2) {
-  return 4.0 * nu * (F * r2) * inv_rho_sum * inv_r2_eta2;
-}
 
 void require_finite_nonnegative(const std::string& name, double value, const std::string& unit) {
   if (!(std::isfinite(value) && value >= 0.0)) throw_parameter(name, value, "must be finite and >= 0 " + unit);
@@ -541,9 +531,7 @@ void SphDemCoupling::fit_sphere_pressures(const ParticleArrays& p) {
     }
     if (params_.clamp_negative_pressure) ps = std::max(ps, 0.0);
     sphere_pressure_[s] = ps;
-    // The core's inverse Tait law; liquid pressures are >= -B, so is their fit up to round-off: guard the base.
-    sphere_density_[s] = sum_w > 0.0 ? eos_.density(std::max(ps, eos_.stiffness() * (1e-12 - 1.0)))
-                                     : params_.liquid_rest_density;
+    sphere_density_[s] = sum_w > 0.0 ? eos_.density(ps) : params_.liquid_rest_density;  // the core's inverse Tait
     for (int a = 0; a < 3; ++a) sphere_gradient_[3 * s + a] = g[a];
   }
 }
@@ -714,7 +702,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
         d[a] = domain_.separation(a, xi[a] - position_[3 * s + a]);
         r2 += d[a] * d[a];
       }
-      const double cp = ms * pressure_factor(pi_over_rho2, p_over_rho2[s], F);
+      const double cp = ms * pair_terms::pressure(pi_over_rho2, p_over_rho2[s], F);
       // finite_volume: the slope of the pressure inside the ball, -(1/rho_l0) T(d) G_s (sphere_volume_kernel.hpp)
       double slope[3] = {0, 0, 0};
       if (finite_volume) {
@@ -724,7 +712,7 @@ void SphDemCoupling::add_acceleration(const ParticleArrays& p, const double* uvi
       }
       // cv < 0 in the paper law (x . grad W < 0): a drag towards the sphere's velocity.
       pair_gamma_[k] = paper_law ? -kv * darcy_lambda(phi, C, radius_[s]) * ms *
-                                       laminar_viscosity_factor(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]),
+                                       pair_terms::laminar_viscosity(nu, r2, F, 1.0 / (rho_i + sphere_density_[s]),
                                                                 1.0 / (r2 + eta2))
                                  : share_norm[s] * pair_w_[k] / rho_i;  // K_s (m_i W_is / rho_i) / (S_s m_i)
       double* fk = &pair_force_[3 * k];

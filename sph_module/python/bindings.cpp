@@ -124,6 +124,17 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("clustering_weight", &ParticleShiftingSettings::clustering_weight, "R of Sun et al. 2017 [-]")
       .def_readwrite("spacing", &ParticleShiftingSettings::spacing, "dx [m]");
 
+  py::enum_<DensityMethod>(m, "DensityMethod")
+      .value("summation", DensityMethod::summation)
+      .value("continuity", DensityMethod::continuity);
+
+  py::class_<DensitySettings>(m, "DensitySettings")
+      .def(py::init<>())
+      .def_readwrite("method", &DensitySettings::method, "summation (eq 3) or continuity")
+      .def_readwrite("diffusion", &DensitySettings::diffusion, "delta of the density diffusion [-]; 0 = off")
+      .def_readwrite("hydrostatic_correction", &DensitySettings::hydrostatic_correction,
+                     "Fourtakas et al. 2019: diffuse only the non-hydrostatic density difference");
+
   py::class_<SimulationConfig>(m, "SimulationConfig")
       .def(py::init<>())
       .def_readwrite("fluid", &SimulationConfig::fluid)
@@ -136,7 +147,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("limits", &SimulationConfig::limits)
       .def_readwrite("neighbour_skin", &SimulationConfig::neighbour_skin, "[m], < 0 = h/4")
       .def_readwrite("implicit_viscosity", &SimulationConfig::implicit_viscosity)
-      .def_readwrite("shifting", &SimulationConfig::shifting);
+      .def_readwrite("shifting", &SimulationConfig::shifting)
+      .def_readwrite("density", &SimulationConfig::density);
 
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,
@@ -176,6 +188,10 @@ PYBIND11_MODULE(_core, m) {
         auto& v = self.cast<Simulation&>().viscous_velocity();
         return py::array_t<double>({py::ssize_t(v.size() / 3), py::ssize_t(3)}, v.data(), self);
       }, "velocity shown to the viscous terms (estimate of v(n+1)) [m/s], 3 per particle")
+      .def_property_readonly("density_rate", [](py::object self) {
+        auto& v = self.cast<Simulation&>().density_rate();
+        return py::array_t<double>({py::ssize_t(v.size())}, v.data(), self);
+      }, "continuity density: d rho/dt at the last evaluation [kg/m^3/s] per particle (empty with summation)")
       .def("set_time_step", &Simulation::set_time_step, py::arg("dt"),
            "impose the next step [s]; refused above the stable limit")
       .def_property_readonly("config", &Simulation::config, py::return_value_policy::reference_internal)

@@ -76,24 +76,21 @@ void pair_loop(const PairLoopInput& in, ScatterBuffers& acc_scatter, ScatterBuff
         double along_x = pair_terms::pressure(pri, pr[j], F);
         const double along_u = pair_terms::laminar_viscosity(nu, r2, F, inv_rho_sum, inv_r2_eta2);
         const bool liquid_pair = k < mid[i];
-        if (liquid_pair) {
-          // Artificial viscosity acts between liquid particles only: against the dummy walls it would
-          // add a spurious no-slip drag far stronger than the liquid's physical viscosity.
-          if constexpr (Artificial)
+        // Artificial viscosity acts between liquid particles only: against the dummy walls it would
+        // add a spurious no-slip drag far stronger than the liquid's physical viscosity.
+        if constexpr (Artificial)
+          if (liquid_pair)
             along_x += pair_terms::artificial_viscosity(alpha, c0, h, u_dot_x, F, inv_rho_sum, inv_r2_eta2);
-          const double gx = along_x * dx + along_u * du, gy = along_x * dy + along_u * dv,
-                       gz = along_x * dz + along_u * dw;
-          ax += m[j] * gx;
-          ay += m[j] * gy;
-          az += m[j] * gz;
+        const double gx = along_x * dx + along_u * du, gy = along_x * dy + along_u * dv,
+                     gz = along_x * dz + along_u * dw;
+        ax += m[j] * gx;
+        ay += m[j] * gy;
+        az += m[j] * gz;
+        if (liquid_pair) {  // the partner gets the opposite; a boundary particle moves kinematically
           acc[3 * j] -= mi * gx;
           acc[3 * j + 1] -= mi * gy;
           acc[3 * j + 2] -= mi * gz;
           rate[j] = std::max(rate[j], rate_ij);
-        } else {
-          ax += m[j] * (along_x * dx + along_u * du);
-          ay += m[j] * (along_x * dy + along_u * dv);
-          az += m[j] * (along_x * dz + along_u * dw);
         }
       }
       acc[3 * i] += ax;
@@ -121,12 +118,11 @@ double add_fluid_pair_forces(const ParticleArrays& p, const NeighbourList& nl, c
   const PairLoopInput in{p, nl, domain, fluid, grad, uvis, work.p_over_rho2.data()};
   const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
   const bool artificial = fluid.artificial_viscosity > 0.0;
-  if (periodic)
-    artificial ? pair_loop<true, true>(in, work.acc_scatter, work.rate_scatter)
-               : pair_loop<true, false>(in, work.acc_scatter, work.rate_scatter);
-  else
-    artificial ? pair_loop<false, true>(in, work.acc_scatter, work.rate_scatter)
-               : pair_loop<false, false>(in, work.acc_scatter, work.rate_scatter);
+  // One instantiation per combination of the compile-time switches; a new switch adds one index.
+  using Loop = void (*)(const PairLoopInput&, ScatterBuffers&, ScatterBuffers&);
+  static const Loop loops[2][2] = {{pair_loop<false, false>, pair_loop<false, true>},
+                                   {pair_loop<true, false>, pair_loop<true, true>}};
+  loops[periodic][artificial](in, work.acc_scatter, work.rate_scatter);
   work.acc_scatter.reduce_sum();
   work.rate_scatter.reduce_max();
 

@@ -13,14 +13,6 @@
 
 namespace sphdem {
 
-void FluidModel::validate() const {
-  require_positive("rest_density", rest_density, "kg/m^3");
-  require_positive("sound_speed", sound_speed, "m/s");
-  require_positive("kinematic_viscosity", kinematic_viscosity, "m^2/s");
-  require_positive("smoothing_length", smoothing_length, "m");
-  if (artificial_viscosity < 0.0) throw_parameter("artificial_viscosity", artificial_viscosity, "must be >= 0");
-}
-
 namespace {
 // Adds the wall time since construction to one stage's total when it goes out of scope.
 class StageTimer {
@@ -47,18 +39,16 @@ Simulation::Simulation(ParticleArrays particles, SimulationConfig config)
       neighbours_((config_.fluid.validate(), 2.0 * config_.fluid.smoothing_length), default_skin(config_)) {
   validate();
   viscous_velocity_ = particles_.velocity;
-  // Boundary particles start at rest density until the first extrapolation.
+  // Boundary particles start at rest density until the first extrapolation; with continuity the liquid
+  // starts there too (a caller may then set a hydrostatic profile and refresh_rates()).
+  const bool continuity = config_.density.continuity();
   for (std::size_t i = 0; i < particles_.count; ++i)
-    if (!particles_.is_fluid(i)) particles_.density[i] = config_.fluid.rest_density;
+    if (continuity || !particles_.is_fluid(i)) particles_.density[i] = config_.fluid.rest_density;
+  if (continuity) density_rate_.assign(particles_.count, 0.0);
   compute_rates();
   if (config_.time.fixed_dt > 0.0) {
-    std::string which;
-    const double limit = stable_limit(&which);
-    if (config_.time.fixed_dt > limit) {
-      std::ostringstream os;
-      os << "above the stable limit " << limit << " s set by the " << which;
-      throw_parameter("dt", config_.time.fixed_dt, os.str());
-    }
+    const std::string why = beyond_stable_limit(config_.time.fixed_dt);
+    if (!why.empty()) throw_parameter("dt", config_.time.fixed_dt, why);
   }
   dt_ = choose_dt();
   save_state();
@@ -106,9 +96,14 @@ void Simulation::validate() const {
   if (t.fixed_dt < 0) throw_parameter("dt", t.fixed_dt, "must be > 0 s, or 0 for automatic");
   if (!(t.max_dt > 0)) throw_parameter("max_dt", t.max_dt, "must be > 0 s");
   c.shifting.validate();
+  c.density.validate();
 }
 
 void Simulation::add_external_term(std::shared_ptr<ExternalTerm> term) {
+  if (config_.density.continuity())
+    throw_parameter("density.method", "continuity",
+                    "is not available with an external term ('" + term->name() +
+                        "'): the SPH-DEM coupling adds the solids to a summed density (eq 15); use summation");
   term->set_implicit_drag(config_.implicit_viscosity.enabled);
   external_terms_.push_back(std::move(term));
   compute_rates();
@@ -126,24 +121,32 @@ void Simulation::compute_rates() {
     if (neighbours_.is_stale(p, c.domain)) rebuild_neighbours();
   }
 
+  std::array<double, 3> body;
+  for (int a = 0; a < 3; ++a) body[a] = c.gravity[a] + c.body_force[a];
   {
     StageTimer t(stage_seconds_, "density");
     const bool need_value = c.shifting.enabled && c.shifting.clustering_weight > 0.0;
-    sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_,
-                need_value ? &pair_value_ : nullptr);
+    if (c.density.continuity())  // the density is state; here only its rate
+      continuity_density_rate(p, neighbours_, c.domain, fluid, c.density, body, viscous_velocity_.data(),
+                              density_rate_.data(), pair_gradient_, density_rate_scatter_,
+                              need_value ? &pair_value_ : nullptr);
+    else
+      sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_,
+                  need_value ? &pair_value_ : nullptr);
   }
   {
     StageTimer t(stage_seconds_, "external");
     for (auto& term : external_terms_) term->add_density(p, p.density.data());
   }
 
-  const TaitEquationOfState eos = fluid.eos();
+  {
+    StageTimer t(stage_seconds_, "eos");
+    const TaitEquationOfState eos = fluid.eos();
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    if (p.is_fluid(i)) p.pressure[i] = eos.pressure(p.density[i]);
+    for (std::size_t i = 0; i < n; ++i)
+      if (p.is_fluid(i)) p.pressure[i] = eos.pressure(p.density[i]);
+  }
 
-  std::array<double, 3> body;
-  for (int a = 0; a < 3; ++a) body[a] = c.gravity[a] + c.body_force[a];
   {
     StageTimer t(stage_seconds_, "boundary");
     update_boundary_particles(p, neighbours_, c.domain, fluid, body, viscous_velocity_.data());
@@ -164,13 +167,15 @@ void Simulation::compute_rates() {
     StageTimer t(stage_seconds_, "walls");
     add_wall_contact_forces(p, c.walls, c.wall_contact, viscous_velocity_.data(), p.acceleration.data());
   }
-  StageTimer external_timer(stage_seconds_, "external");
-  for (auto& term : external_terms_) {
-    term->add_acceleration(p, viscous_velocity_.data(), p.acceleration.data());
-    const double dt = term->stable_time_step();
-    if (dt < bounds_.external) {
-      bounds_.external = dt;
-      bounds_.external_name = term->name();
+  {
+    StageTimer t(stage_seconds_, "external");
+    for (auto& term : external_terms_) {
+      term->add_acceleration(p, viscous_velocity_.data(), p.acceleration.data());
+      const double dt = term->stable_time_step();
+      if (dt < bounds_.external) {
+        bounds_.external = dt;
+        bounds_.external_name = term->name();
+      }
     }
   }
 
@@ -208,6 +213,15 @@ double Simulation::stable_limit(std::string* which) const {
   return bounds_.limit(config_.time.courant_max, which);
 }
 
+std::string Simulation::beyond_stable_limit(double dt) const {
+  std::string which;
+  const double limit = stable_limit(&which);
+  if (dt <= limit) return "";
+  std::ostringstream os;
+  os << "above the stable limit " << limit << " s set by the " << which;
+  return os.str();
+}
+
 double Simulation::choose_dt() const {
   if (config_.time.fixed_dt > 0.0) return config_.time.fixed_dt;
   return std::min(bounds_.limit(config_.time.courant), config_.time.max_dt);
@@ -229,9 +243,17 @@ void Simulation::begin_step() {
                            shifting_speed(p), dt, shift_);
   }
   const bool shifting = config_.shifting.enabled;
+  const bool continuity = config_.density.continuity();
+  if (continuity) density_half_.resize(n);
   StageTimer t(stage_seconds_, "integrate");
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    if (continuity && p.is_fluid(i)) {
+      // The density is kicked like the velocity: rho(n+1/2) now, and the forces at t + dt see the
+      // estimate rho(n) + dt drho(n), as they see u = v(n) + dt a(n); end_step() completes it.
+      density_half_[i] = p.density[i] + half * density_rate_[i];
+      p.density[i] = density_half_[i] + half * density_rate_[i];
+    }
     double* x = &p.position[3 * i];
     double* v = &p.velocity[3 * i];
     double* u = &viscous_velocity_[3 * i];
@@ -261,6 +283,15 @@ void Simulation::end_step() {
     for (std::size_t i = 0; i < n; ++i)
       if (p.is_fluid(i))
         for (int k = 0; k < 3; ++k) p.velocity[3 * i + k] += half * p.acceleration[3 * i + k];
+    if (config_.density.continuity()) {
+      const TaitEquationOfState eos = config_.fluid.eos();
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < n; ++i)
+        if (p.is_fluid(i)) {
+          p.density[i] = density_half_[i] + half * density_rate_[i];
+          p.pressure[i] = eos.pressure(p.density[i]);
+        }
+    }
   }
   if (config_.implicit_viscosity.enabled) {
     StageTimer t(stage_seconds_, "implicit_viscosity");
@@ -295,12 +326,11 @@ void Simulation::end_step() {
     throw InstabilityError(os.str());
   }
   if (config_.time.fixed_dt > 0.0) {
-    std::string which;
-    const double limit = stable_limit(&which);
-    if (config_.time.fixed_dt > limit) {
+    const std::string why = beyond_stable_limit(config_.time.fixed_dt);
+    if (!why.empty()) {
       std::ostringstream os;
-      os << "fixed dt = " << config_.time.fixed_dt << " s exceeds the stable limit " << limit
-         << " s set by the " << which << " at t = " << time_ << " s (step " << steps_ << ")";
+      os << "fixed dt = " << config_.time.fixed_dt << " s is " << why << " at t = " << time_ << " s (step "
+         << steps_ << ")";
       throw InstabilityError(os.str());
     }
   }
@@ -317,14 +347,9 @@ void Simulation::refresh_rates() {
 }
 
 void Simulation::set_time_step(double dt) {
-  std::string which;
-  const double limit = stable_limit(&which);
   if (!(dt > 0.0)) throw_parameter("dt", dt, "must be > 0 s");
-  if (dt > limit) {
-    std::ostringstream os;
-    os << "above the stable limit " << limit << " s set by the " << which << " at t = " << time_ << " s";
-    throw_parameter("dt", dt, os.str());
-  }
+  const std::string why = beyond_stable_limit(dt);
+  if (!why.empty()) throw_parameter("dt", dt, why + " at t = " + std::to_string(time_) + " s");
   dt_ = dt;
 }
 
@@ -388,7 +413,8 @@ void Simulation::sort_particles(const std::vector<std::int32_t>& order) {
   std::vector<std::int64_t> i64;
   for (auto* v : {&p.position, &p.velocity, &p.acceleration, &viscous_velocity_, &saved_x_, &saved_v_, &saved_a_})
     permute(*v, order, 3, d);
-  for (auto* v : {&p.mass, &p.density, &p.pressure, &saved_rho_, &saved_p_}) permute(*v, order, 1, d);
+  for (auto* v : {&p.mass, &p.density, &p.pressure, &saved_rho_, &saved_p_, &density_rate_, &density_half_, &saved_rate_})
+    permute(*v, order, 1, d);
   permute(shifting_sums_.values, order, 4, d);  // used by the next drift, before the rates are evaluated
   permute(p.kind, order, 1, u8);
   permute(p.id, order, 1, i64);
@@ -400,6 +426,7 @@ void Simulation::save_state() {
   saved_a_ = particles_.acceleration;
   saved_rho_ = particles_.density;
   saved_p_ = particles_.pressure;
+  saved_rate_ = density_rate_;
   saved_time_ = time_;
   saved_dt_ = dt_;
 }
@@ -411,6 +438,7 @@ void Simulation::restore_state() {
   std::copy(saved_a_.begin(), saved_a_.end(), particles_.acceleration.begin());
   std::copy(saved_rho_.begin(), saved_rho_.end(), particles_.density.begin());
   std::copy(saved_p_.begin(), saved_p_.end(), particles_.pressure.begin());
+  std::copy(saved_rate_.begin(), saved_rate_.end(), density_rate_.begin());
   time_ = saved_time_;
   dt_ = saved_dt_;
   neighbours_.update(particles_, config_.domain, true);

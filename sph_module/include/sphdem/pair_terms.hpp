@@ -30,3 +30,19 @@ inline double artificial_viscosity(double alpha, double c0, double h, double u_d
 }
 
 }  // namespace sphdem::pair_terms
+
+namespace sphdem::pair_terms {
+
+// Continuity equation, the time derivative of eq 3: d rho_i/dt += m_j g with g = u_ij . grad_i W_ij
+// = F (u_ij . x_ij), the same for both particles of a pair.
+inline double continuity(double u_dot_x, double F) { return F * u_dot_x; }
+
+// delta-SPH density diffusion (density_continuity.hpp): d rho_i/dt += V_j g with
+// g = delta h c0 psi_ij . grad_i W_ij = -2 delta h c0 F r^2 / (r^2 + 0.01 h^2) (rho_j - rho_i - rho^H_ji),
+// and particle j gains V_i times minus the same g (rho^H_ij = -rho^H_ji): positive where the
+// neighbour is denser than the hydrostatic profile asks, since F < 0.
+inline double density_diffusion(double delta_h_c0, double F, double r2, double inv_r2_eta2, double excess_ji) {
+  return -2.0 * delta_h_c0 * F * r2 * inv_r2_eta2 * excess_ji;
+}
+
+}  // namespace sphdem::pair_terms

@@ -1,5 +1,5 @@
 // One liquid simulation: the ordered step, read top to bottom in Simulation::compute_rates():
-// neighbours -> density (liquid, then external terms) -> equation of state -> boundary particles ->
+// neighbours -> density (summed, or its rate for continuity; then external terms) -> equation of state -> boundary particles ->
 // pair forces -> walls -> external accelerations -> body force -> time-step bounds.
 // Time integration is kick-drift-kick leapfrog (velocity Verlet), symplectic for the conservative part.
 #pragma once
@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sphdem/density_continuity.hpp"
 #include "sphdem/domain.hpp"
 #include "sphdem/external_term.hpp"
 #include "sphdem/fluid_forces.hpp"
@@ -39,6 +40,8 @@ struct SimulationConfig {
   ImplicitViscositySettings implicit_viscosity;
   // Particle shifting in each drift (particle_shifting.hpp); off unless the scene turns it on.
   ParticleShiftingSettings shifting;
+  // Summation (eq 3, the paper's and the coupling's) or continuity with delta-SPH diffusion.
+  DensitySettings density;
 };
 
 struct Diagnostics {
@@ -96,8 +99,13 @@ class Simulation {
   const std::vector<double>& shifting_sums() const { return shifting_sums_.values; }
   // A restart restores the sums its checkpoint saved (the next drift uses them before any evaluation).
   void set_shifting_sums(const std::vector<double>& sums);
+  // With continuity density: d rho/dt [kg/m^3/s] per particle at the last evaluation (the next step's
+  // first half-kick of the density uses it; a checkpoint saves it). Empty with summation.
+  std::vector<double>& density_rate() { return density_rate_; }
   // The largest step the current state allows with courant_max, and the bound that sets it.
   double stable_limit(std::string* which = nullptr) const;
+  // The one test of a step against that limit (a fixed dt, an imposed one): "" if dt fits, else why not.
+  std::string beyond_stable_limit(double dt) const;
   // Accumulated wall time per stage of the step [s], for benchmarks ("where the time goes").
   const std::map<std::string, double>& stage_seconds() const { return stage_seconds_; }
 
@@ -124,13 +132,16 @@ class Simulation {
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
   ShiftingSums shifting_sums_;           // grad C and div r at the current positions (shifting on)
   std::vector<double> shift_;            // this drift's shift per particle [m]
+  std::vector<double> density_rate_;     // continuity: d rho/dt at the last evaluation [kg/m^3/s]
+  std::vector<double> density_half_;     // continuity: rho(n+1/2) during a step [kg/m^3]
+  ScatterBuffers density_rate_scatter_;
   TimeStepBounds bounds_;
   double time_ = 0.0, dt_ = 0.0;
   double step_dt_ = 0.0;  // dt of the step begun by begin_step()
   long steps_ = 0;
   std::map<std::string, double> stage_seconds_;
   // Last good state, restored when a step breaks an invariant.
-  std::vector<double> saved_x_, saved_v_, saved_a_, saved_rho_, saved_p_;
+  std::vector<double> saved_x_, saved_v_, saved_a_, saved_rho_, saved_p_, saved_rate_;
   double saved_time_ = 0.0, saved_dt_ = 0.0;
 };
 

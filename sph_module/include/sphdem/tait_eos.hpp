@@ -1,5 +1,6 @@
 // Tait equation of state, paper eq 5: P = c0^2 rho0 / gamma [ (rho/rho0)^gamma - 1 ], gamma = 7.
 #pragma once
+#include <algorithm>
 #include <cmath>
 
 namespace sphdem {
@@ -23,9 +24,11 @@ struct TaitEquationOfState {
     return (clamp_negative && p < 0.0) ? 0.0 : p;
   }
 
-  // Inverse of the unclamped law, used to give boundary particles the density of their pressure.
+  // Inverse of the unclamped law, used to give boundary particles and the coupling's spheres the density
+  // of their pressure. Pressures are >= -B (the law's floor), so are their extrapolations and fits up to
+  // round-off: the base is guarded so a fit a hair below -B gives a tiny density, not NaN.
   double density(double p) const {
-    return rest_density * std::pow(p / stiffness() + 1.0, 1.0 / gamma);
+    return rest_density * std::pow(std::max(p / stiffness() + 1.0, 1e-12), 1.0 / gamma);
   }
 };
 

@@ -111,6 +111,21 @@ def hydrostatic_reference(points: np.ndarray, scene: dict, dx: float) -> tuple[f
     return float(s.min() - 0.5 * dx), float(s.max() + 0.5 * dx)
 
 
+def start_density(points: np.ndarray, scene: dict, reference) -> np.ndarray:
+    """The density [kg/m^3] each liquid particle of the uncompressed fill starts with when the density is
+    integrated (liquid.density.method = 'continuity'): rho0, or with liquid.hydrostatic_start the Tait
+    density of the hydrostatic pressure rho0 g (top - s) that hydrostatic_compression() builds the fill
+    for. (Summation derives the density from the positions and masses and ignores this.)"""
+    liq = scene["liquid"]
+    rho0 = liq["rest_density"]
+    g_norm = float(np.linalg.norm(scene["gravity"]))
+    if not liq["hydrostatic_start"] or reference is None or g_norm == 0:
+        return np.full(len(points), rho0)
+    stiffness = liq["sound_speed"] ** 2 * rho0 / 7.0
+    depth = np.clip(reference[1] - points @ (-np.array(scene["gravity"]) / g_norm), 0.0, None)
+    return rho0 * (1.0 + rho0 * g_norm * depth / stiffness) ** (1.0 / 7.0)
+
+
 def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float, reference=None) -> np.ndarray:
     """Moves particles along gravity so each layer has the density of its hydrostatic pressure.
 
@@ -281,17 +296,19 @@ def make_particles(scene: dict) -> dict:
     liquid_mass = ring_fill_masses(liquid, is_ring, dummies, lattice_mass, liq["rest_density"], dx, h)
 
     reference = hydrostatic_reference(liquid, scene, dx)
+    liquid_density = start_density(liquid, scene, reference)
     if liq["hydrostatic_start"]:
         liquid = hydrostatic_compression(liquid, scene, dx, reference=reference)
     # after compression: the holes are where the spheres are
     liquid, liquid_fraction, kept = _outside_solids(liquid, scene)
-    liquid_mass = liquid_mass[kept]
+    liquid_mass, liquid_density = liquid_mass[kept], liquid_density[kept]
     if liq["count"] is not None:
         if liq["count"] > len(liquid):
             raise SceneError(f"liquid.count = {liq['count']}: the regions hold only {len(liquid)} particles")
         rng = np.random.default_rng(liq["count_seed"])
         chosen = np.sort(rng.choice(len(liquid), liq["count"], replace=False))
         liquid, liquid_fraction, liquid_mass = liquid[chosen], liquid_fraction[chosen], liquid_mass[chosen]
+        liquid_density = liquid_density[chosen]
     parts = [liquid]
     kinds = [np.full(len(liquid), FLUID, np.uint8)]
     if len(dummies):
@@ -313,8 +330,10 @@ def make_particles(scene: dict) -> dict:
     velocity[kind == FLUID] = liq["initial_velocity"]
     if len(dummies):
         velocity[len(liquid):] = dummy_velocity
+    density = np.full(n, liq["rest_density"])
+    density[:len(liquid)] = liquid_density
     return {"position": position, "velocity": velocity, "mass": mass, "kind": kind,
-            "id": np.arange(n, dtype=np.int64), "smoothing_length": h}
+            "id": np.arange(n, dtype=np.int64), "smoothing_length": h, "density": density}
 
 
 def _dummy_motion(dummies: np.ndarray, walls: list[dict]) -> tuple[np.ndarray, np.ndarray]:
@@ -378,6 +397,12 @@ def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.Simulatio
     sh.spacing = dx
     cfg.shifting = sh
 
+    ds = cfg.density
+    ds.method = getattr(_core.DensityMethod, liq["density"]["method"])
+    ds.diffusion = liq["density"]["diffusion"]
+    ds.hydrostatic_correction = liq["density"]["hydrostatic_correction"]
+    cfg.density = ds
+
     iv = cfg.implicit_viscosity
     iv.enabled = liq["viscosity_solver"] == "implicit"
     iv.tolerance = liq["implicit_tolerance"]
@@ -402,4 +427,9 @@ def make_simulation(scene: dict, extra_walls=()):
     cfg = make_config(scene, particles, extra_walls)
     sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"],
                            particles["kind"], particles["id"], cfg)
+    if scene["liquid"]["density"]["method"] == "continuity":  # the density is state: start from the fill's
+        # by id: the engine stores its particles in cell order, not in the order they were built
+        order = np.asarray(sim.id)
+        np.asarray(sim.density)[...] = particles["density"][order]
+        sim.refresh_rates()
     return sim, particles

@@ -44,6 +44,9 @@ def write(path: Path, sim, scene: dict, smoothing_length: float, counters: dict,
         sums = sim.shifting_sums
         if sums.size:  # particle shifting: the next drift uses these before any evaluation
             f.create_dataset("shifting_sums", data=sums)
+        rate = np.asarray(sim.density_rate)
+        if rate.size:  # continuity density: the next half-kick of the density uses it
+            f.create_dataset("density_rate", data=rate)
         for name, data in (extra or {}).items():
             f.create_dataset(f"extra/{name}", data=np.asarray(data))
     os.replace(tmp, path)
@@ -69,6 +72,7 @@ def read(path: Path, scene: dict, extra_walls=(), with_extra: bool = False, atta
         counters = json.loads(f.attrs["counters"])
         extra = {name: f["extra"][name][()] for name in f["extra"]} if "extra" in f else {}
         sums = f["shifting_sums"][()] if "shifting_sums" in f else None
+        rate = f["density_rate"][()] if "density_rate" in f else None
     particles = {k: data[k] for k in ("position", "velocity", "mass", "kind", "id")} | {"smoothing_length": h}
     sim = _core.Simulation(particles["position"], particles["velocity"], particles["mass"], particles["kind"],
                            particles["id"], make_config(scene, particles, extra_walls))
@@ -78,5 +82,7 @@ def read(path: Path, scene: dict, extra_walls=(), with_extra: bool = False, atta
         np.asarray(getattr(sim, name))[...] = data[name]
     if sums is not None:
         sim.set_shifting_sums(sums)
+    if rate is not None:
+        np.asarray(sim.density_rate)[...] = rate
     sim.restore_clock(*clock)
     return (sim, particles, counters, extra) if with_extra else (sim, particles, counters)

@@ -43,6 +43,16 @@ SCHEMA = {
             "max_shift_fraction": (0.1, "largest shift per step, as a fraction of h [-]"),
             "clustering_weight": (0.2, "R of Sun et al. 2017: pair weight 1 + R (W_ij/W(dx))^4 against clustering [-]"),
         },
+        "density": {
+            "method": ("summation", "'summation' (eq 3, the paper's; needed by coupled runs, whose eq 15 adds the "
+                                    "solids to it) or 'continuity' (d rho/dt from the velocity field, with "
+                                    "delta-SPH diffusion: a free surface keeps rho0 and a liquid at rest has no "
+                                    "single-particle pressure noise; docs/validation.md)"),
+            "diffusion": (0.1, "delta of the density diffusion with 'continuity' (Molteni & Colagrossi 2009: 0.1); "
+                               "0 = plain continuity [-]"),
+            "hydrostatic_correction": (True, "diffuse only the departure from the hydrostatic density profile "
+                                             "(Fourtakas et al. 2019), so a column at rest stays at rest"),
+        },
         "regions": (REQUIRED, "list of {'box': {lo, hi}} or {'cylinder': {center, axis, radius, length}}"),
         "count": (None, "keep only this many of the particles the regions generate (a seeded random choice: "
                         "a layer thinner than one lattice plane); default all"),
@@ -244,6 +254,15 @@ def validate(raw: dict) -> dict:
     sh["max_shift_fraction"] = _number(sh["max_shift_fraction"], "liquid.shifting.max_shift_fraction", positive=True)
     if sh["max_shift_fraction"] > 0.5:
         raise SceneError(f"scene key 'liquid.shifting.max_shift_fraction' = {sh['max_shift_fraction']}: must be <= 0.5")
+    dens = liq["density"]
+    if dens["method"] not in ("summation", "continuity"):
+        raise SceneError(f"scene key 'liquid.density.method' = {dens['method']!r}: must be 'summation' or 'continuity'")
+    dens["diffusion"] = _number(dens["diffusion"], "liquid.density.diffusion", nonnegative=True)
+    if dens["diffusion"] > 1.0:
+        raise SceneError(f"scene key 'liquid.density.diffusion' = {dens['diffusion']}: must be <= 1 (0.1 is usual)")
+    if not isinstance(dens["hydrostatic_correction"], bool):
+        raise SceneError(f"scene key 'liquid.density.hydrostatic_correction' = {dens['hydrostatic_correction']!r}: "
+                         "must be true or false")
     liq["initial_velocity"] = _vector(liq["initial_velocity"], "liquid.initial_velocity")
     if not isinstance(liq["hydrostatic_start"], bool):
         raise SceneError("scene key 'liquid.hydrostatic_start' must be true or false")
@@ -356,6 +375,9 @@ def validate(raw: dict) -> dict:
             raise SceneError(f"scene key '{p}.radius' = {lat['radius']}: must be <= spacing/2 = {lat['spacing'] / 2} "
                              "(lattice spheres must not overlap)")
         sol["lattices"][k] = lat
+    if s["liquid"]["density"]["method"] == "continuity" and (sol["spheres"] or sol["lattices"] or sol["packing_file"]):
+        raise SceneError("scene key 'liquid.density.method' = 'continuity': not available with solids (the coupling's "
+                         "eq 15 adds the solids' volume to a summed density); use 'summation' in coupled scenes")
     cp = s["coupling"]
     if cp["drag_law"] not in ("kozeny_carman", "paper"):
         raise SceneError(f"scene key 'coupling.drag_law' = {cp['drag_law']!r}: must be 'kozeny_carman' or 'paper'")

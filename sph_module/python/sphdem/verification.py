@@ -93,11 +93,13 @@ def couette(layers: int, t_end: float, workdir: Path) -> dict:
             "max_error": max_errors, "l2_error": l2_errors, "transverse_speed": transverse, **_cost(result)}
 
 
-def ghia_re100() -> dict:
-    """Ghia, Ghia & Shin (1982) at Re = 100 (studies/lid_driven_cavity/reference/ghia1982_re100.csv):
+def ghia(reynolds: int = 100) -> dict:
+    """Ghia, Ghia & Shin (1982) at Re = 100 or 1000 (studies/lid_driven_cavity/reference/ghia1982_re*.csv):
     {'u_vertical': (heights, u / U), 'v_horizontal': (x, v / U)}, positions over the side length."""
-    rows = [line.split(",") for line in (STUDIES / "lid_driven_cavity" / "reference" / "ghia1982_re100.csv")
-            .read_text().splitlines() if line and not line.startswith("#")][1:]
+    table = STUDIES / "lid_driven_cavity" / "reference" / f"ghia1982_re{reynolds}.csv"
+    if not table.exists():
+        raise ValueError(f"reynolds = {reynolds}: Ghia's tables are stored for Re = 100 and 1000 only")
+    rows = [line.split(",") for line in table.read_text().splitlines() if line and not line.startswith("#")][1:]
     out = {}
     for name in ("u_vertical", "v_horizontal"):
         pts = [(float(p), float(v)) for n, p, v in rows if n == name]
@@ -105,24 +107,27 @@ def ghia_re100() -> dict:
     return out
 
 
-def lid_driven_cavity(layers: int, t_end: float, workdir: Path, average_last: int = 3) -> dict:
-    """Lid-driven cavity at Re = 100 (studies/lid_driven_cavity), the side L = 1 m resolved by `layers`
-    particles, against Ghia, Ghia & Shin (1982): u along the vertical centreline and the vertical
-    velocity along the horizontal centreline, kernel-interpolated at the table's interior points from the
-    last `average_last` snapshots (1 s apart) averaged. Returns the largest deviation of each over the lid
-    speed (errors in units of U, as the table gives them)."""
+def lid_driven_cavity(layers: int, t_end: float, workdir: Path, average_last: int = 3, reynolds: int = 100,
+                      overrides: dict | None = None, label: str = "") -> dict:
+    """Lid-driven cavity at Re = 100 or 1000 (studies/lid_driven_cavity; nu = U L / Re with U = L = 1), the
+    side resolved by `layers` particles, against Ghia, Ghia & Shin (1982): u along the vertical centreline
+    and the vertical velocity along the horizontal centreline, kernel-interpolated at the table's interior
+    points from the last `average_last` snapshots (1 s apart) averaged. Returns the largest deviation of
+    each over the lid speed (errors in units of U, as the table gives them). `overrides`: more scene keys
+    (density method, shifting)."""
     dx = 1.0 / layers
     side = 10 * dx  # periodic thickness: 3 neighbour cells of 2h + skin
     scene = load("lid_driven_cavity", {"liquid.particle_spacing": dx, "domain.hi": [1.0, side, 1.0],
                                        "liquid.regions": [{"box": {"lo": [0, 0, 0], "hi": [1.0, side, 1.0]}}],
-                                       "time.end": t_end, "output.snapshot_interval": 1.0})
-    out = Path(workdir) / f"lid_driven_cavity_{layers}.h5"
+                                       "liquid.kinematic_viscosity": 1.0 / reynolds,
+                                       "time.end": t_end, "output.snapshot_interval": 1.0, **(overrides or {})})
+    out = Path(workdir) / f"lid_driven_cavity_re{reynolds}_{layers}{label}.h5"
     result = run_scene(scene, out, quiet=True)
-    return {"case": "lid_driven_cavity", "layers": layers, "t_end": t_end, "status": result["status"],
-            **cavity_centrelines(out, average_last), **_cost(result)}
+    return {"case": "lid_driven_cavity", "reynolds": reynolds, "layers": layers, "t_end": t_end,
+            "status": result["status"], **cavity_centrelines(out, average_last, reynolds), **_cost(result)}
 
 
-def cavity_centrelines(result_file: Path, average_last: int = 3) -> dict:
+def cavity_centrelines(result_file: Path, average_last: int = 3, reynolds: int = 100) -> dict:
     """The centreline velocities of a lid-driven cavity result (unit square in x-z, periodic in y) at the
     interior points of Ghia's tables, from its last `average_last` snapshots averaged, and the largest
     deviation of each line over the lid speed (1 m/s)."""
@@ -130,10 +135,10 @@ def cavity_centrelines(result_file: Path, average_last: int = 3) -> dict:
         h, m = f["parameters"].attrs["smoothing_length"], f["parameters"].attrs["particle_mass"]
         side = json.loads(f.attrs["scene"])["domain"]["hi"][1]
     snaps = read_snapshots(result_file)[-average_last:]
-    ghia = ghia_re100()
+    table = ghia(reynolds)
     found = {"averaged_times": [s["time"] for s in snaps]}
     for name, axis_along, component in (("u_vertical", 2, 0), ("v_horizontal", 0, 2)):
-        positions, reference = ghia[name]
+        positions, reference = table[name]
         inside = (positions > 0) & (positions < 1)
         probes = np.full((inside.sum(), 3), 0.5)
         probes[:, 1] = 0.5 * side
@@ -145,12 +150,13 @@ def cavity_centrelines(result_file: Path, average_last: int = 3) -> dict:
     return found
 
 
-def hydrostatic(spacing: float, t_end: float, workdir: Path) -> dict:
-    """Probe pressure error on the tank axis against rho0 g (H - z), and the largest spurious speed."""
+def hydrostatic(spacing: float, t_end: float, workdir: Path, overrides: dict | None = None, label: str = "") -> dict:
+    """Probe pressure error on the tank axis against rho0 g (H - z), the largest single-particle error in
+    the interior, and the largest spurious speed. `overrides`: more scene keys (the density method)."""
     H, g, rho0 = 0.2, 9.81, 1000.0
     scene = load("hydrostatic", {"liquid.particle_spacing": spacing, "time.end": t_end,
-                                 "liquid.hydrostatic_start": True, "output.snapshot_interval": 0})
-    out = Path(workdir) / f"hydrostatic_{spacing}.h5"
+                                 "liquid.hydrostatic_start": True, "output.snapshot_interval": 0, **(overrides or {})})
+    out = Path(workdir) / f"hydrostatic_{spacing}{label}.h5"
     result = run_scene(scene, out, quiet=True)
     h = scene["liquid"]["smoothing_length_factor"] * spacing
     last = read_snapshots(out)[-1]
@@ -165,18 +171,24 @@ def hydrostatic(spacing: float, t_end: float, workdir: Path) -> dict:
     interior = np.all((x > 2 * h) & (x < np.array([0.1, 0.1, H]) - 2 * h), axis=1)
     particle_error = np.abs(last["pressure"] - hydrostatic_pressure(x[:, 2], H, rho0, g))[interior] / (rho0 * g * H)
     return {"case": "hydrostatic", "spacing": spacing, "t_end": t_end, "status": result["status"],
+            "density_method": scene["liquid"]["density"]["method"],
             "probe_error_max": float(probe_error.max()), "particle_error_max": float(particle_error.max()),
             "max_speed": float(np.linalg.norm(last["velocity"], axis=1).max()),
             "speed_scale_sqrt_gH": math.sqrt(g * H), **_cost(result)}
 
 
-def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = True) -> dict:
-    """Surge front against Martin & Moyce (1952, 2.25 in column) up to t_end."""
-    scene = load("dam_break", {"liquid.particle_spacing": spacing, "time.end": t_end, "output.snapshot_interval": 0.01})
-    out = Path(workdir) / f"dam_break_{spacing}.h5"
+def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = True, overrides: dict | None = None,
+                    label: str = "") -> dict:
+    """Surge front against Martin & Moyce (1952, 2.25 in column) up to t_end. `overrides`: more scene keys
+    (density method, shifting), `label`: appended to the output names."""
+    scene = load("dam_break", {"liquid.particle_spacing": spacing, "time.end": t_end, "output.snapshot_interval": 0.01,
+                               **(overrides or {})})
+    out = Path(workdir) / f"dam_break_{spacing}{label}.h5"
     result = run_scene(scene, out, quiet=True)
-    report = dam_break.report(out, scene, Path(workdir) / f"dam_break_{spacing}.png" if plot else None)
+    report = dam_break.report(out, scene, Path(workdir) / f"dam_break_{spacing}{label}.png" if plot else None)
     return {"case": "dam_break", "spacing": spacing, "t_end": t_end, "status": result["status"],
+            "density_method": scene["liquid"]["density"]["method"],
+            "shifting": scene["liquid"]["shifting"]["enabled"],
             "front_max_abs_relative_error": report["max_abs_relative_error"],
             "front_relative_error": report["relative_error"], "T": report["T"], "plot": report.get("plot"),
             **_cost(result)}
