@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from sphdem import _core, scene as scene_mod
+from sphdem.dem_backends import BACKENDS
 from sphdem.scene import overrides_from
 from sphdem.run import run_scene
 
@@ -27,7 +28,7 @@ def print_keys(schema: dict, prefix: str = "") -> None:
 
 
 def add_backend_options(parser) -> None:
-    parser.add_argument("--dem", choices=("yade", "liggghts"), default="yade",
+    parser.add_argument("--dem", choices=tuple(BACKENDS), default="yade",
                         help="DEM backend: YADE over FoamCoupling (default) or LIGGGHTS in process")
     parser.add_argument("--ranks", type=int, default=1,
                         help="MPI ranks of the LIGGGHTS DEM (--dem liggghts; the liquid runs on rank 0)")
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
                     help="run only these rows of cases.csv (comma-separated; a replicate needs its original)")
     st.add_argument("--until", type=float, default=None, metavar="T",
                     help="judge every case over t <= T [s] (cases run to different end times)")
-    st.add_argument("--dem", choices=("yade", "liggghts"), default="yade",
+    st.add_argument("--dem", choices=tuple(BACKENDS), default="yade",
                     help="DEM backend of every case (--dem of `sphdem mixer`); LIGGGHTS results go to results/SIZE_liggghts")
     cal = sub.add_parser("calibrate", help="fit the coupling constants (docs/coupling.md)")
     cal.add_argument("--law", choices=("kozeny_carman", "paper"), default="kozeny_carman",
@@ -143,12 +144,9 @@ def main(argv=None) -> int:
             from sphdem.calibration import main as calibrate
             return calibrate(args.full, args.only, args.darcy_target, args.law)
         if args.command == "coupled":
-            if args.dem == "liggghts":
-                from sphdem.liggghts.run import run_coupled
-                return run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks, args.timeout,
-                                   restart=args.restart)
-            from sphdem.coupled_run import run_coupled_scene
-            return run_coupled_scene(args.scene, args.out, args.set, args.timeout, restart=args.restart)
+            from sphdem.dem_backends import backend
+            return backend(args.dem).run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks,
+                                                 args.timeout, args.restart)
         if args.command == "study":
             from sphdem.study import run_study
             return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout, args.dem,

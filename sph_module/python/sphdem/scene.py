@@ -426,6 +426,11 @@ def load(path: str | Path, overrides: dict | None = None) -> dict:
     return validate(raw)
 
 
+def format_overrides(overrides: dict) -> list[str]:
+    """The inverse of overrides_from: KEY=VALUE strings (values as JSON) for a launcher's --set arguments."""
+    return [f"{key}={json.dumps(value)}" for key, value in overrides.items()]
+
+
 def overrides_from(pairs: list[str]) -> dict:
     """--set KEY=VALUE pairs as a dict of scene overrides; values are JSON where they parse, else strings.
     (Here, not in the CLI, so the layers below the command line can take overrides without importing it.)"""

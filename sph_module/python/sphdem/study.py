@@ -26,6 +26,7 @@ import h5py
 import numpy as np
 
 from sphdem import coupled_checkpoint, scene as scene_mod
+from sphdem.dem_backends import backend
 from sphdem.scene import overrides_from
 
 REPO = Path(__file__).resolve().parents[3]
@@ -152,7 +153,7 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
     # An interrupted case that wrote coupled checkpoints (--set output.checkpoint_interval=...) goes on
     # from the newest pair instead of starting over.
     found = coupled_checkpoint.existing(h5)
-    resume = dem == "yade" and status == "running" and bool(set(found["liquid"]) & set(found["dem"]))
+    resume = backend(dem).resumes_studies and status == "running" and bool(set(found["liquid"]) & set(found["dem"]))
     if resume:
         args.append("--restart")
     log(f"{case['case']}: {'resuming from its checkpoint' if resume else 'running'} "
@@ -175,7 +176,7 @@ def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, e
     scene_path = (study_dir / spec["paper_scene" if size == "paper" else "scene"]).resolve()
     base_sets = dict(spec.get("reduced", {})) if size == "reduced" else {}
     base_sets.update(extra_sets or {})
-    out_dir = study_dir / "results" / (size if dem == "yade" else f"{size}_{dem}")
+    out_dir = study_dir / "results" / f"{size}{backend(dem).result_suffix}"
     out_dir.mkdir(parents=True, exist_ok=True)
     jobs = jobs or max(1, (os.cpu_count() or 2) // 2)
     log(f"{spec['title']}: {len(cases)} cases, size {size}, DEM {dem}, {jobs} at a time -> {out_dir}")

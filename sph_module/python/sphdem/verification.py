@@ -209,23 +209,19 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
     import time as wallclock
 
     from sphdem.analysis import u_tube as analysis
+    from sphdem.dem_backends import backend
     from sphdem.scene import overrides_from
-    from sphdem.coupled_run import run_coupled_scene
 
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     scene_path = STUDIES / "u_tube" / scene_file
     sets = list(sets)
-    tag = Path(scene_file).stem + ("" if block else "_no_block") + ("" if dem == "yade" else f"_{dem}") + "".join(
+    tag = Path(scene_file).stem + ("" if block else "_no_block") + backend(dem).result_suffix + "".join(
         "_" + s.replace("=", "-").replace("/", "_") for s in sets)
     out = workdir / f"{tag}.h5"
     start = wallclock.perf_counter()
-    if block and dem == "liggghts":
-        from sphdem.liggghts.run import run_coupled
-        code = run_coupled(scene_path, out, overrides_from(sets), 1, timeout_s)
-        status = "completed" if code == 0 else f"exit code {code}"
-    elif block:
-        code = run_coupled_scene(scene_path, out, sets, timeout_s=timeout_s)
+    if block:
+        code = backend(dem).run_coupled(scene_path, out, overrides_from(sets), 1, timeout_s, False)
         status = "completed" if code == 0 else f"exit code {code}"
     else:
         scene = scene_mod.load(scene_path, {**overrides_from(sets), "solids.lattices": [], "solids.spheres": []})

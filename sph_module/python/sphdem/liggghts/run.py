@@ -36,6 +36,13 @@ def environment() -> dict:
     return coupled_env(1)
 
 
+def fill_mixer_bed(resolved_scene: Path, packing: Path, ranks: int) -> None:
+    """The mixer's settled bed made by LIGGGHTS alone (sphdem.liggghts.fill) on `ranks` MPI ranks."""
+    if launch(["sphdem.liggghts.fill", str(resolved_scene), "--out", str(packing)], ranks, None) != 0 \
+            or not Path(packing).exists():
+        raise RuntimeError("the LIGGGHTS fill failed; see its [mixer-fill] lines above")
+
+
 def launch(argv: list[str], ranks: int, timeout_s: float | None) -> int:
     cmd = [sys.executable, "-m", *argv]
     if ranks > 1:

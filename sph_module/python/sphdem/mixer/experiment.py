@@ -12,7 +12,6 @@ import ast
 import hashlib
 import json
 import os
-import subprocess
 import time
 from pathlib import Path
 
@@ -20,11 +19,10 @@ import h5py
 import numpy as np
 
 from sphdem import scene as scene_mod
+from sphdem.dem_backends import backend
 from sphdem.scene import overrides_from
 from sphdem.mixer.scene_section import expand
 
-REPO = Path(__file__).resolve().parents[4]
-FILL_SCRIPT = REPO / "yade_scripts" / "mixer_fill.py"
 # Keys that change the settled bed; anything else (liquid, schedule, time) reuses it.
 FILL_KEYS = ("vessel_diameter", "vessel_height", "axis_center", "floor_z", "vessel_segments", "blade_count",
              "blade_length", "blade_height", "blade_rake_angle_deg", "blade_thickness", "blade_clearance",
@@ -54,15 +52,6 @@ def packing_is_current(path: Path, key: str) -> bool:
         return "fill_key" in data.files and str(data["fill_key"]) == key
 
 
-def run_fill(resolved_scene: Path, packing: Path, key: str, threads: int) -> None:
-    cmd = ["yade", f"-j{threads}", "-n", "-x", str(FILL_SCRIPT), str(resolved_scene), "--out", str(packing)]
-    log("filling: " + " ".join(cmd))
-    result = subprocess.run(cmd, cwd=REPO, stdout=subprocess.DEVNULL)
-    if result.returncode != 0 or not packing.exists():
-        raise RuntimeError(f"the fill failed (exit {result.returncode}); see its [mixer-fill] lines above")
-    stamp_fill_key(packing, key)
-
-
 def stamp_fill_key(packing: Path, key: str) -> None:
     """Records the fill parameters' key in the packing, so a later run knows whether it may reuse it."""
     with np.load(packing) as data:
@@ -84,29 +73,12 @@ def record_dem_statistics(out: Path) -> dict:
     return stats
 
 
-def run_fill_liggghts(resolved_scene: Path, packing: Path, key: str, ranks: int) -> None:
-    from sphdem.liggghts.run import launch
-    if launch(["sphdem.liggghts.fill", str(resolved_scene), "--out", str(packing)], ranks, None) != 0 \
-            or not packing.exists():
-        raise RuntimeError("the LIGGGHTS fill failed; see its [mixer-fill] lines above")
-    stamp_fill_key(packing, key)
-
-
-def time_split(out: Path, stats: dict) -> str:
-    """Where the wall time went: DEM engines, FoamCoupling (the exchange, as seen by YADE), the fluid."""
+def time_split(out: Path, stats: dict, dem: str = "yade") -> str:
+    """Where the wall time went, in the backend's own terms (DEM, exchange, liquid + coupling physics)."""
     with h5py.File(out, "r") as f:
         wall = float(f.attrs.get("wall_time_s", float("nan")))
         stages = ast.literal_eval(str(f.attrs.get("stage_seconds", "{}")))  # written as a dict's repr
-    if stats.get("backend") == "liggghts":
-        return (f"wall {wall:.0f} s on {stats['ranks']} rank(s): DEM {stats['dem_seconds']:.0f} s, liquid + coupling "
-                f"physics {stats['liquid_seconds']:.0f} s, gather/scatter {stats['exchange_seconds']:.1f} s")
-    eng = stats.get("engine_seconds", {})
-    # FoamCoupling's time on the YADE side is the exchange plus the wait for the fluid's step.
-    exchange_and_fluid = sum(v for k, v in eng.items() if "Foam" in k or k == "fc")
-    dem = sum(eng.values()) - exchange_and_fluid
-    fluid = sum(stages.values())
-    return (f"wall {wall:.0f} s: DEM engines {dem:.0f} s, liquid + coupling physics {fluid:.0f} s, exchange "
-            f"and waits {max(0.0, exchange_and_fluid - fluid):.0f} s")
+    return backend(stats.get("backend", dem)).time_split(wall, stages, stats)
 
 
 def resolved_scene(scene_path: Path, sets: dict, packing: Path, resolved_path: Path) -> dict:
@@ -132,10 +104,9 @@ def prepare_packing(scene_path: Path, sets: dict, packing: Path, dem: str = "yad
     elif packing.exists() and scene["mixer"]["refill"] == "never":
         log(f"using the settled bed {packing} as it is (mixer.refill = 'never'; it was filled with other "
             "parameters)")
-    elif dem == "liggghts":
-        run_fill_liggghts(resolved_path, packing, key, ranks)
     else:
-        run_fill(resolved_path, packing, key, scene["dem"]["threads"])
+        backend(dem).fill_mixer(resolved_path, packing, scene, ranks)
+        stamp_fill_key(packing, key)
     resolved_path.unlink(missing_ok=True)
 
 
@@ -152,11 +123,11 @@ def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | N
               plots: bool = True, dem: str = "yade", ranks: int = 1, restart: bool = False) -> int:
     """Fill (or reuse the bed), coupled run, plots; `restart` continues an interrupted coupled run from its
     newest checkpoints (the bed is the one it ran with: same fill key)."""
-    from sphdem.coupled_run import run_coupled_scene
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     overrides = overrides_from(sets)
-    default_packing = out.with_suffix(".packing.npz" if dem == "yade" else f".{dem}.packing.npz")
+    dem_backend = backend(dem)
+    default_packing = out.with_suffix((f".{dem}" if dem_backend.result_suffix else "") + ".packing.npz")
     packing = Path(overrides.get("mixer.packing_file") or default_packing).resolve()
     resolved_path = out.with_suffix(".scene.json")
     scene = resolved_scene(scene_path, overrides, packing, resolved_path)
@@ -169,21 +140,14 @@ def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | N
         f"(liquid content {m['liquid_content']:.3g}), bed top {m['bed_top']:.3f} m; blades from t = "
         f"{m['start_time']} s to {m['omega']} rad/s over {m['ramp_time']} s; end {scene['time']['end']} s")
     start = time.perf_counter()
-    if dem == "liggghts":
-        from sphdem.liggghts.run import run_coupled
-        rc = run_coupled(resolved_path, out, {}, ranks, timeout_s, restart=restart)
-    else:
-        rc = run_coupled_scene(resolved_path, out, [], timeout_s, restart=restart)
+    rc = dem_backend.run_coupled(resolved_path, out, {}, ranks, timeout_s, restart)
     stats = dem_statistics(out)
     if not out.exists():
         return rc or 1
-    log(f"coupled run exit {rc} after {time.perf_counter() - start:.0f} s; " + time_split(out, stats))
-    if stats.get("backend") == "liggghts":
-        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d (sampled every min(0.05 s, end / 20)); "
-            f"LIGGGHTS blade angle vs the liquid's schedule {stats.get('blade_angle_error_rad', float('nan')):.1e} rad")
-    elif stats:
-        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d; YADE blade angle vs the "
-            f"liquid's schedule {stats['blade_angle_error_rad']:.1e} rad")
+    log(f"coupled run exit {rc} after {time.perf_counter() - start:.0f} s; " + time_split(out, stats, dem))
+    if stats:
+        log(f"largest solid overlap {100 * stats['max_overlap_fraction']:.3g} % of d{dem_backend.overlap_sampling}; "
+            f"{dem} blade angle vs the liquid's schedule {stats.get('blade_angle_error_rad', float('nan')):.1e} rad")
     with h5py.File(out, "r") as f:
         if "mixer" in f and f["mixer/time"].shape[0]:
             xi = f["mixer/mixing_index"][:]
