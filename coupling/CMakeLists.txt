@@ -5,12 +5,14 @@ target_include_directories(sphdem_coupling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(sphdem_coupling PUBLIC sphdem_core)
 target_compile_options(sphdem_coupling PRIVATE -O3)
 
-# sphdem._core gets the binding from here, so sph_module/ needs no coupling-specific build lines
-# (bindings.cpp calls sphdem::coupling::bind_coupling(m)). CMake >= 3.13 allows both commands on a
-# target of another directory.
+# sphdem._core gets the binding from here, so sph_module/ needs no coupling-specific build lines:
+# bindings.cpp calls sphdem::coupling::bind_coupling(m) only when SPHDEM_WITH_COUPLING is defined, so
+# the core's module also builds without coupling/. CMake >= 3.13 allows these on a target of another
+# directory.
 if(TARGET _core)
   target_sources(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/python/bind_coupling.cpp)
   target_link_libraries(_core PRIVATE sphdem_coupling)
+  target_compile_definitions(_core PRIVATE SPHDEM_WITH_COUPLING)
 endif()
 
 add_executable(coupling_unit_tests ${CMAKE_SOURCE_DIR}/tests/cpp/coupling_unit_tests.cpp)

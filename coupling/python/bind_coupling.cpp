@@ -76,11 +76,6 @@ void bind_coupling(py::module_& m) {
   m.def("liquid_equivalent_mass", &liquid_equivalent_mass, py::arg("liquid_rest_density"), py::arg("radius"),
         "eq 15 mass of a sphere: rho_l0 (4/3) pi R^3 [kg]");
 
-  py::class_<ExternalTerm, std::shared_ptr<ExternalTerm>>(m, "ExternalTerm",
-                                                           "Physics outside the SPH core (base class)")
-      .def_property_readonly("name", &ExternalTerm::name)
-      .def("stable_time_step", &ExternalTerm::stable_time_step, "the term's bound on the step [s] (inf: none)");
-
   py::class_<CouplingParameters>(m, "CouplingParameters", "SPH-DEM coupling parameters (SI)")
       .def(py::init<>())
       .def_static("from_fluid", &CouplingParameters::from_fluid, py::arg("fluid"),

@@ -11,7 +11,9 @@
 
 namespace py = pybind11;
 using namespace sphdem;
+#ifdef SPHDEM_WITH_COUPLING  // set by coupling/CMakeLists.txt when it adds its binding to this module
 namespace sphdem::coupling { void bind_coupling(py::module_& m); }  // coupling/python/bind_coupling.cpp
+#endif
 
 namespace {
 
@@ -150,6 +152,11 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("shifting", &SimulationConfig::shifting)
       .def_readwrite("density", &SimulationConfig::density);
 
+  // The core's seam for physics outside it; the coupling's SphDemCoupling derives from it.
+  py::class_<ExternalTerm, std::shared_ptr<ExternalTerm>>(m, "ExternalTerm", "Physics outside the SPH core (base class)")
+      .def_property_readonly("name", &ExternalTerm::name)
+      .def("stable_time_step", &ExternalTerm::stable_time_step, "the term's bound on the step [s] (inf: none)");
+
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> position,
                        py::array_t<double, py::array::c_style | py::array::forcecast> velocity,
@@ -241,5 +248,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("mass", array_view(&ParticleArrays::mass, 1))
       .def_property_readonly("kind", array_view(&ParticleArrays::kind, 1))
       .def_property_readonly("id", array_view(&ParticleArrays::id, 1));
-  sphdem::coupling::bind_coupling(m);  // SphDemCoupling, ExternalTerm (needs Domain, FluidModel, Simulation bound)
+#ifdef SPHDEM_WITH_COUPLING
+  sphdem::coupling::bind_coupling(m);  // SphDemCoupling (needs Domain, FluidModel, ExternalTerm, Simulation bound)
+#endif
 }
