@@ -105,6 +105,22 @@ def test_settling_sphere_under_liggghts_matches_yade(settling_runs):
         assert f.attrs["dem_backend"] == "liggghts" and f.attrs["status"] == "completed"
 
 
+@pytest.mark.parametrize("backend", ["yade", "liggghts"])
+def test_a_coupled_result_file_holds_its_time_split(settling_runs, backend):
+    # Issue 13's /timings: the parts are measured separately (the liquid's C++ stages, the coupling's,
+    # recording, the Python glue, and the wall time outside the liquid's calls), so they must add up
+    # to the coupled loop's wall time; 5 % covers the set-up between the clock's start and the first
+    # exchange (one refresh of the rates) and the close. Under LIGGGHTS the fix adds its own DEM and
+    # gather/scatter seconds.
+    with h5py.File(settling_runs[backend], "r") as f:
+        t = dict(f["timings"].attrs)
+    parts = t["liquid_s"] + t["coupling_s"] + t["record_s"] + t["glue_s"] + t["outside_liquid_s"]
+    assert parts == pytest.approx(t["wall_s"], rel=0.05), t
+    assert t["coupled_steps"] > 0 and t["liquid_steps"] >= t["coupled_steps"]
+    assert min(t["liquid_s"], t["coupling_s"], t["outside_liquid_s"]) > 0
+    assert ("dem_s" in t) == (backend == "liggghts")
+
+
 def test_settling_sphere_two_ranks_match_one(settling_runs):
     # The liquid sees the spheres in atom-ID order whatever the rank count, and one sphere has no contact
     # sums to reorder. 1e-12 m/s: round-off only (measured 6e-15 when the 1-rank liquid ran on 2 OpenMP

@@ -19,6 +19,7 @@ step() = begin() + finish() from its fix.
 """
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time as wallclock
@@ -36,6 +37,25 @@ from sphdem.wall_motion import RotatingWalls
 
 def log(msg: str) -> None:
     print(f"[sphdem-fluid] {msg}", file=sys.stderr, flush=True)
+
+
+def write_timings(f, timings: dict) -> None:
+    """The /timings group of a coupled result file: one attribute per part [s] and the step counts.
+    outside_liquid_s is the DEM's step plus the exchange and the waits, as the liquid's side measures it;
+    the DEM backend adds its own split where it has one (dem_s, exchange_s: LIGGGHTS' fix)."""
+    group = f.require_group("timings")
+    for key, value in timings.items():
+        group.attrs[key] = value
+
+
+def describe_timings(t: dict) -> str:
+    per_step = 1e3 / max(1, t["coupled_steps"])
+    parts = [f"wall {t['wall_s']:.3g} s ({per_step * t['wall_s']:.3g} ms per coupled step)",
+             f"liquid {t['liquid_s']:.3g} s", f"coupling {t['coupling_s']:.3g} s", f"recording {t['record_s']:.3g} s",
+             f"Python glue {t['glue_s']:.3g} s", f"DEM + exchange + waits {t['outside_liquid_s']:.3g} s"]
+    if "dem_s" in t:
+        parts.append(f"(of which DEM {t['dem_s']:.3g} s, exchange {t['exchange_s']:.3g} s)")
+    return ", ".join(parts)
 
 
 class CoupledLiquid:
@@ -85,6 +105,9 @@ class CoupledLiquid:
         self.substeps_total = self.exchanged_total = self.exchanges = 0
         self.explicit_drag_min = math.inf  # smallest explicit drag bound met so far [s]
         self.wall_before = 0.0  # coupled-loop wall time of the run's earlier segments [s] (restarts)
+        # Where the coupled loop's wall time goes, as the liquid sees it [s] (this segment): inside begin()
+        # and finish() (the liquid's stages, the coupling's, their Python glue) and, of that, recording.
+        self.inside_s = self.record_s = 0.0
         self.start_wall = self.last_progress = wallclock.perf_counter()
         if saved:
             self._restore(*saved)
@@ -200,8 +223,14 @@ class CoupledLiquid:
             f"liquid step {self.sim.step_count}")
 
     def begin(self, dem_dt: float) -> None:
+        entered = wallclock.perf_counter()
+        self._begin(dem_dt)
+        self.inside_s += wallclock.perf_counter() - entered
+
+    def _begin(self, dem_dt: float) -> None:
         sim, side = self.sim, self.side
         self.dem_dt = dem_dt
+        recording = wallclock.perf_counter()
         if sim.time >= self.next_series * (1 - 1e-12):
             self.result_file.sample(sim.diagnostics())
             self.recorder.sample(sim.time, self.bodies, self.forces)
@@ -212,6 +241,7 @@ class CoupledLiquid:
         if (self.snap_dt > 0 or self.result_file.n_snapshots == 0) and sim.time >= self.next_snap * (1 - 1e-12):
             self.result_file.snapshot(sim)
             self.next_snap += self.snap_dt
+        self.record_s += wallclock.perf_counter() - recording
         limit, bound = sim.stable_limit()
         limit *= self.courant_ratio
         n_sub = max(1, math.ceil(dem_dt / limit * (1 - 1e-12)))
@@ -245,6 +275,12 @@ class CoupledLiquid:
         self._begin_substep(remaining)
 
     def finish(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
+        entered = wallclock.perf_counter()
+        forces = self._finish(bodies, dem_forces)
+        self.inside_s += wallclock.perf_counter() - entered
+        return forces
+
+    def _finish(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
         # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
         # step, which the next begin() may move kinematically.
         self.bodies = np.asarray(bodies, dtype=float)
@@ -282,10 +318,30 @@ class CoupledLiquid:
         f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())
         for key, value in (attrs or {}).items():
             f.f.attrs[key] = value
+        timings = self.timings(wall)
+        dem_stats = json.loads((attrs or {}).get("dem_statistics", "{}"))
+        if "dem_seconds" in dem_stats:  # the backend's own split (LIGGGHTS' fix times its gather/scatter)
+            timings |= {"dem_s": dem_stats["dem_seconds"], "exchange_s": dem_stats["exchange_seconds"]}
+        write_timings(f.f, timings)
         f.finish(status, message, wall, self.sim.step_count, self.sim)
         log(f"{status}: t = {self.sim.time:.4g} s, {self.sim.step_count} liquid steps ({self.substeps_total} "
             f"in coupled steps), wall {wall:.1f} s")
+        log("time split: " + describe_timings(timings))
         return wall
+
+    def timings(self, wall: float) -> dict:
+        """The coupled loop's wall time split [s], for the /timings group (see write_timings). Of a
+        restarted run, the liquid stages count from the restart and the wall from the start."""
+        stages = self.sim.stage_seconds()
+        coupling = stages.get("external", 0.0)
+        engine = sum(stages.values())
+        segment_wall = wallclock.perf_counter() - self.start_wall
+        return {"wall_s": wall, "liquid_s": engine - coupling, "coupling_s": coupling, "record_s": self.record_s,
+                # Python between the liquid's C++ stages: sub-step control, sphere hand-over, force sums
+                "glue_s": max(0.0, self.inside_s - engine - self.record_s),
+                # the DEM's step, the exchange and the waits for the other side: everything outside
+                "outside_liquid_s": max(0.0, segment_wall - self.inside_s),
+                "coupled_steps": self.exchanges, "liquid_steps": int(self.sim.step_count)}
 
     def _begin_substep(self, tau: float) -> None:
         self.sim.set_time_step(tau)
