@@ -13,7 +13,7 @@ from sphdem.mixer.contact import (CONTACT_SCHEMA, check_contact, contact_time, d
 from sphdem.mixer.filling import fill_positions
 from sphdem.mixer.fluid_side import blade_walls
 from sphdem.mixer.geometry import MixerGeometry
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 from sphdem.mixer.scene_section import mixer_defaults
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import load_scene
 from sphdem.build import make_simulation
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 from sphdem.output import read_snapshots
 from sphdem.run import run_scene
 from sphdem.scene import SceneError

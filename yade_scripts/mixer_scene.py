@@ -13,7 +13,7 @@ from sphdem import coupled_checkpoint, scene as scene_mod
 from sphdem.scene import overrides_from
 from sphdem.mixer import yade_build
 from sphdem.mixer.geometry import MixerGeometry
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
 from sphdem.yade import attach, dem_checkpoint
 

@@ -16,6 +16,7 @@ from sphdem.fill_mass import ring_fill_masses
 from sphdem.scene import SceneError
 from sphdem.solids import sphere_list
 from sphdem.solids_check import check_solids
+from sphdem.wall_distance import box_outside_distance, signed_distances  # noqa: F401 (used here and re-exported)
 from sphdem.wall_particles import dummy_particles, ring_fill
 
 FLUID, BOUNDARY, SLIDING_BOUNDARY = 0, 1, 2  # ParticleKind (particle_arrays.hpp)
@@ -51,31 +52,6 @@ def wall_primitive(wall: dict) -> _core.WallPrimitive:
     if "velocity" in wall:
         w.velocity = np.array(wall["velocity"])
     return w
-
-
-def box_outside_distance(points: np.ndarray, lo, hi) -> np.ndarray:
-    """Exact signed distance [m] of points from an axis-aligned box, > 0 outside (the liquid side),
-    < 0 inside; the same function as WallPrimitive::box_outside in the engine."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    q = np.abs(np.asarray(points, float) - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
-    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
-
-
-def signed_distances(points: np.ndarray, walls: list[dict]) -> np.ndarray:
-    """(n_points, n_walls) signed distances [m], positive on the liquid side."""
-    out = np.empty((len(points), len(walls)))
-    for k, wall in enumerate(walls):
-        if "plane" in wall:
-            p, n = np.array(wall["plane"]["point"]), np.array(wall["plane"]["normal"])
-            out[:, k] = (points - p) @ n
-        elif "box_outside" in wall:
-            out[:, k] = box_outside_distance(points, wall["box_outside"]["lo"], wall["box_outside"]["hi"])
-        else:
-            c, a, R = np.array(wall["cylinder"]["center"]), np.array(wall["cylinder"]["axis"]), wall["cylinder"]["radius"]
-            rel = points - c
-            radial = rel - np.outer(rel @ a, a)
-            out[:, k] = R - np.linalg.norm(radial, axis=1)
-    return out
 
 
 def _lattice(lo, hi, origin, dx) -> np.ndarray:

@@ -29,10 +29,9 @@ import numpy as np
 from sphdem import _core, checkpoint
 from sphdem.build import make_simulation
 from sphdem.coupling_setup import make_coupling
-from sphdem.mixer.fluid_side import MixerFluidSide, blade_walls
+from sphdem.coupled_drivers import Driver, SceneWallMotion
 from sphdem.coupled_recorder import CoupledRecorder
 from sphdem.output import ResultFile
-from sphdem.wall_motion import RotatingWalls
 
 
 def log(msg: str) -> None:
@@ -59,11 +58,20 @@ def describe_timings(t: dict) -> str:
 
 
 class CoupledLiquid:
-    def __init__(self, scene: dict, out_path: str, backend: str, restart_from: str | None = None):
+    def __init__(self, scene: dict, out_path: str, backend: str, restart_from: str | None = None,
+                 drivers: list[Driver] | None = None):
         """`restart_from`: a liquid checkpoint of this scene (sphdem/coupled_checkpoint.py); the run then
-        continues from it, appending to its result file cut back to the checkpoint."""
+        continues from it, appending to its result file cut back to the checkpoint. `drivers`: what moves
+        or records besides the liquid (sphdem/coupled_drivers.py; sphdem.scene_drivers.scene_drivers(scene)
+        gives a scene's); default the scene's own turning walls."""
         self.scene = scene
-        extra_walls = blade_walls(scene) if scene["mixer"] is not None else ()
+        if drivers is None:
+            if scene.get("mixer") is not None:
+                raise ValueError("a mixer scene's coupled liquid needs the mixer's driver: pass "
+                                 "drivers=sphdem.scene_drivers.scene_drivers(scene)")
+            drivers = [SceneWallMotion(scene)]
+        self.drivers = list(drivers)
+        extra_walls = [w for d in self.drivers for w in d.extra_walls()]
         saved = None
         if restart_from:
             self.sim, particles, counters, arrays = checkpoint.read(restart_from, scene, extra_walls, with_extra=True,
@@ -83,11 +91,10 @@ class CoupledLiquid:
         self.result_file = ResultFile(out_path, scene, particles, self.sim, resume=saved[0]["resume"] if saved else None)
         self.result_file.f.attrs["coupling"] = str(values)
         self.result_file.f.attrs["dem_backend"] = backend
-        self.side = (MixerFluidSide(scene, self.sim, self.result_file, len(scene["walls"]), resume=bool(saved))
-                     if scene["mixer"] is not None else None)
-        self.moving = RotatingWalls(scene)  # the scene's rotating walls (the mixer's blades: self.side)
-        if self.moving:
-            self.moving.place(self.sim, self.sim.time)
+        first_wall = len(scene["walls"])  # each driver's extra walls follow the scene's, in driver order
+        for d in self.drivers:
+            d.attach(self.sim, self.result_file, first_wall, bool(saved))
+            first_wall += len(d.extra_walls())
         # Sub-steps keep the automatic safety margin C / 0.3, and at least 10 % below the limit: the limit
         # is taken once per DEM step and may fall during its sub-steps (at C = 0.3 they would sit on it).
         self.courant_ratio = min(scene["time"]["courant"] / 0.3, 0.9)
@@ -194,8 +201,8 @@ class CoupledLiquid:
         """The liquid's half of a coupled checkpoint, after the exchange whose DEM step ends at `dem_iter`."""
         self.result_file.f.flush()  # what the checkpoint counts is on disk before the checkpoint exists
         groups = {"coupled": self.result_file.f["coupled"]["time"].shape[0]}
-        if self.side:
-            groups["mixer"] = self.side.group["time"].shape[0]
+        for d in self.drivers:
+            groups |= d.rows()
         counters = {
             "resume": {"series": self.result_file.n_series, "snapshots": self.result_file.n_snapshots,
                        "groups": groups},
@@ -204,8 +211,7 @@ class CoupledLiquid:
             "substeps_total": self.substeps_total, "exchanged_total": self.exchanged_total,
             "exchanges": self.exchanges, "explicit_drag_min": self.explicit_drag_min,
             "wall_before": self.wall_before + wallclock.perf_counter() - self.start_wall,
-            "next_frame": self.side.next_frame if self.side else None,
-            "last_index": self.side.last_index if self.side else None}
+            "drivers": [d.state() for d in self.drivers]}
         checkpoint.write(path, self.sim, self.scene, self.sim.config.fluid.smoothing_length, counters,
                          extra={"bodies": self.bodies, "forces": self.forces})
 
@@ -216,9 +222,12 @@ class CoupledLiquid:
         self.bodies, self.forces = arrays["bodies"], arrays["forces"]
         self._set_masses(self.bodies)
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies), resume=True)
-        if self.side:
-            self.side.next_frame, self.side.last_index = counters["next_frame"], counters["last_index"]
-            self.side.move_blades(self.sim, self.sim.time)
+        # A checkpoint written before the drivers held the mixer's counters at its top level.
+        states = counters.get("drivers") or [counters] * len(self.drivers)
+        for d, state in zip(self.drivers, states):
+            if state:
+                d.restore(state)
+            d.move(self.sim, self.sim.time)
         log(f"restarted from the checkpoint at t = {self.sim.time:.6g} s (DEM iteration {counters['dem_iter']}), "
             f"liquid step {self.sim.step_count}")
 
@@ -228,15 +237,15 @@ class CoupledLiquid:
         self.inside_s += wallclock.perf_counter() - entered
 
     def _begin(self, dem_dt: float) -> None:
-        sim, side = self.sim, self.side
+        sim = self.sim
         self.dem_dt = dem_dt
         recording = wallclock.perf_counter()
         if sim.time >= self.next_series * (1 - 1e-12):
             self.result_file.sample(sim.diagnostics())
             self.recorder.sample(sim.time, self.bodies, self.forces)
             self.next_series += self.series_dt
-        if side:
-            side.maybe_record(sim.time, self.bodies, sim, coupling_stats=self.coupling_stats)
+        for d in self.drivers:
+            d.record(sim.time, self.bodies, sim, coupling_stats=self.coupling_stats)
         # snapshot_interval 0: the first snapshot here, the last in close().
         if (self.snap_dt > 0 or self.result_file.n_snapshots == 0) and sim.time >= self.next_snap * (1 - 1e-12):
             self.result_file.snapshot(sim)
@@ -311,8 +320,9 @@ class CoupledLiquid:
         wall = self.wall_before + wallclock.perf_counter() - self.start_wall
         f = self.result_file
         f.snapshot(self.sim)
-        if self.side and status == "completed" and self.bodies is not None:
-            self.side.maybe_record(self.sim.time, self.bodies, self.sim, force=True, coupling_stats=self.coupling_stats)
+        if status == "completed" and self.bodies is not None:
+            for d in self.drivers:
+                d.record(self.sim.time, self.bodies, self.sim, force=True, coupling_stats=self.coupling_stats)
         f.f.attrs["mean_exchanged_spheres"] = self.exchanged_total / max(1, self.exchanges)
         f.f.attrs["explicit_drag_limit_min_s"] = self.explicit_drag_min
         f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())
@@ -347,10 +357,8 @@ class CoupledLiquid:
         self.sim.set_time_step(tau)
         t_new = self.sim.time + tau
         self.sim.begin_step()
-        if self.side:
-            self.side.move_blades(self.sim, t_new)
-        if self.moving:
-            self.moving.place(self.sim, t_new)
+        for d in self.drivers:
+            d.move(self.sim, t_new)
 
     def _set_spheres(self, bodies: np.ndarray) -> None:
         """Hands the coupling the spheres within reach of the liquid: a sphere whose centre lies farther
@@ -401,5 +409,5 @@ class CoupledLiquid:
         d = self.sim.diagnostics()
         log(f"t = {self.sim.time:.4g}/{self.scene['time']['end']:.4g} s, DEM dt {self.dem_dt:.3g} s x "
             f"{self.n_sub} liquid sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(self.bodies)} coupled spheres"
-            + (f", mixing index {self.side.last_index:.3f}" if self.side else ""))
+            + "".join(f", {text}" for text in (d.progress() for d in self.drivers) if text))
         self.last_progress = now

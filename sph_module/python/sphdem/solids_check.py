@@ -9,6 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from sphdem.scene import SceneError
+from sphdem.wall_distance import signed_distances
 
 # Overlap allowed at the start, as a fraction of the smaller diameter: the overlap the mixer's contact is
 # designed for at its fastest impact (1 %, sphdem/mixer/contact.py). Settled beds start far below it
@@ -38,7 +39,6 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
     """Raises SceneError naming the first sphere (scene key) that breaks a rule, and the rule."""
     if len(radii) == 0:
         return
-    from sphdem.build import signed_distances  # build imports this module
 
     def label(k: int) -> str:  # read the packing file's size only when a sphere must be named
         return _labeller(scene)(k)

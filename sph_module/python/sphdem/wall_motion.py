@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 
 
 def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -11,8 +11,9 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.coupled_liquid import CoupledLiquid, log
+from sphdem.scene_drivers import scene_drivers
 from sphdem.mixer.geometry import MixerGeometry
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 
 OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes), at most
 
@@ -61,7 +62,7 @@ class LiquidOfFix:
         self.scene = scene_mod.load(opts["scene"])
         refuse_checkpoints(self.scene)
         self.out = opts["out"]
-        self.liquid = CoupledLiquid(self.scene, self.out, "liggghts")
+        self.liquid = CoupledLiquid(self.scene, self.out, "liggghts", drivers=scene_drivers(self.scene))
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
         self.schedule = BladeSchedule.from_scene(self.scene["mixer"]) if self.geo is not None else None
         self.max_overlap = 0.0

@@ -108,7 +108,7 @@ def blade_dump_pattern(out: Path) -> str:
 def blade_angle_error(stl: Path, scene: dict, t: float) -> float:
     """Largest distance of a dumped blade vertex from the schedule's blades at time t, over the tip radius
     [rad] (the dump carries 6 significant digits: a few 1e-6 rad at the mixers' sizes)."""
-    from sphdem.mixer.schedule import BladeSchedule
+    from sphdem.rotation_schedule import BladeSchedule
     geo = MixerGeometry.from_scene(scene["mixer"])
     expected = geo.blade_corners(BladeSchedule.from_scene(scene["mixer"]).angle(t)).reshape(-1, 3)
     dumped = np.array([[float(v) for v in line.split()[1:4]] for line in stl.read_text().splitlines()

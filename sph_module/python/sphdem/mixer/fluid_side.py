@@ -23,8 +23,9 @@ import numpy as np
 
 from sphdem import _core
 from sphdem.analysis.mixing import local_average_index
+from sphdem.coupled_drivers import Driver
 from sphdem.mixer.geometry import MixerGeometry
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 from sphdem.mixer.scene_section import read_packing
 from sphdem.output import append_row
 from sphdem.wall_motion import RotatingWalls
@@ -51,29 +52,39 @@ def blade_walls(scene: dict) -> list:
     return walls
 
 
-class MixerFluidSide:
-    def __init__(self, scene: dict, sim, result_file, first_blade_wall: int, resume: bool = False):
-        """`resume`: the result file already holds the /mixer group (a restarted run appends to it)."""
+class MixerFluidSide(Driver):
+    """The mixer as a driver of the coupled liquid (sphdem/coupled_drivers.py): its blades are extra walls
+    turned on the blade schedule, and it records the /mixer frames at mixer.record_interval."""
+
+    def __init__(self, scene: dict):
+        self.scene = scene
         self.m = scene["mixer"]
         self.geo = MixerGeometry.from_scene(self.m)
         self.schedule = BladeSchedule.from_scene(self.m)
         self.walls = blade_walls(scene)
-        self.first = first_blade_wall
-        self.rotor = RotatingWalls.about_axis([(first_blade_wall + k, w) for k, w in enumerate(self.walls)],
-                                              self.geo.axis_point, [0.0, 0.0, 1.0], self.schedule,
-                                              self.schedule.initial_angle)
         bed = read_packing(scene["solids"]["packing_file"])
+        self.bed_radii = bed["radii"]
         self.species = bed["species"].astype(np.int8)
         self.rve = self.m["rve_size"]
         self.grid_origin = self.geo.axis_point - np.array([self.geo.vessel_radius, self.geo.vessel_radius, 0.0])
         self.next_frame = 0.0
+        self.last_index = float("nan")
+        self.rotor = self.group = None
+
+    def extra_walls(self) -> list:
+        return self.walls
+
+    def attach(self, sim, result_file, first_wall: int, resume: bool) -> None:
+        """`resume`: the result file already holds the /mixer group (a restarted run appends to it)."""
+        self.rotor = RotatingWalls.about_axis([(first_wall + k, w) for k, w in enumerate(self.walls)],
+                                              self.geo.axis_point, [0.0, 0.0, 1.0], self.schedule,
+                                              self.schedule.initial_angle)
         liquid = np.asarray(sim.kind) == 0
         self.n_liquid = int(liquid.sum())
-        self.last_index = float("nan")
         if resume:
             self.group = result_file.f["mixer"]
             return
-        fluid = scene["liquid"]
+        fluid = self.scene["liquid"]
         g = result_file.f.create_group("mixer")
         g.attrs.update({"vessel_radius": self.geo.vessel_radius, "vessel_height": self.geo.vessel_height,
                         "axis_center": list(self.geo.axis_center), "floor_z": self.geo.floor_z,
@@ -82,7 +93,7 @@ class MixerFluidSide:
                         "blade_count": self.geo.blade_count})
         n = len(self.species)
         g.create_dataset("solid_species", data=self.species)
-        g.create_dataset("solid_radius", data=bed["radii"].astype(np.float32))
+        g.create_dataset("solid_radius", data=self.bed_radii.astype(np.float32))
         for name in ("time", "blade_angle", "mixing_index", "lacey_index"):
             g.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8")
         for name in COUPLING_STATS:
@@ -97,12 +108,24 @@ class MixerFluidSide:
                              dtype="f4", chunks=(1, max(1, self.n_liquid), 3))
         self.group = g
 
-    def move_blades(self, sim, t: float) -> None:
+    def move(self, sim, t: float) -> None:
         """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis
         (rotating walls, sphdem.wall_motion, as any scene's turning box)."""
         self.rotor.place(sim, t)
 
-    def maybe_record(self, t: float, bodies: np.ndarray, sim, force: bool = False, coupling_stats=None) -> None:
+    def rows(self) -> dict:
+        return {"mixer": self.group["time"].shape[0]}
+
+    def state(self) -> dict:
+        return {"next_frame": self.next_frame, "last_index": self.last_index}
+
+    def restore(self, state: dict) -> None:
+        self.next_frame, self.last_index = state["next_frame"], state["last_index"]
+
+    def progress(self) -> str:
+        return f"mixing index {self.last_index:.3f}"
+
+    def record(self, t: float, bodies: np.ndarray, sim, force: bool = False, coupling_stats=None) -> None:
         """A frame when the record interval has passed (or `force`: the final state). `coupling_stats`: a
         callable returning {name: values} for COUPLING_STATS (CoupledLiquid.coupling_stats)."""
         if not force and t < self.next_frame * (1 - 1e-12) - 1e-15:

@@ -15,7 +15,7 @@ import numpy as np
 
 from sphdem.mixer.contact import CONTACT_SCHEMA, check_contact, resolve_contact
 from sphdem.mixer.geometry import MixerGeometry
-from sphdem.mixer.schedule import BladeSchedule
+from sphdem.rotation_schedule import BladeSchedule
 from sphdem.scene_values import SceneError, fill_section as _fill, number as _number, vector3 as _vector
 
 MIXER_SCHEMA = {

@@ -20,6 +20,7 @@ import numpy as np
 from sphdem import _core, coupled_checkpoint, scene as scene_mod
 from sphdem.scene import overrides_from
 from sphdem.coupled_liquid import CoupledLiquid, log
+from sphdem.scene_drivers import scene_drivers
 from sphdem.reach import cell_width, write_occupancy
 from sphdem.solids import sphere_list
 from sphdem.yade._yade_peer import FoamCouplingPeer
@@ -31,7 +32,7 @@ def spheres_of(bodies: np.ndarray | None) -> np.ndarray | None:
 
 
 def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | None = None) -> int:
-    liquid = CoupledLiquid(scene, out_path, "yade", restart_from)
+    liquid = CoupledLiquid(scene, out_path, "yade", restart_from, drivers=scene_drivers(scene))
     sim = liquid.sim
     peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)
     reach_steps = scene["coupling"]["reach_update_steps"]

@@ -1,4 +1,4 @@
-"""Blade rotation schedule (Table 3): at rest until start_time, then a linear ramp of the angular velocity
+"""Rotation schedule of the mixer's blades (Table 3) and of any scene's turning wall: at rest until start_time, then a linear ramp of the angular velocity
 to omega over ramp_time, constant until stop_time (if any), then at rest. Both sides evaluate these same
 functions: the DEM sets YADE's RotationEngine to omega at the middle of each step, whose rotation per
 step is then exactly the integral below (the midpoint rule is exact on each linear piece), and the
