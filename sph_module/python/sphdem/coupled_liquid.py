@@ -409,5 +409,5 @@ class CoupledLiquid:
         d = self.sim.diagnostics()
         log(f"t = {self.sim.time:.4g}/{self.scene['time']['end']:.4g} s, DEM dt {self.dem_dt:.3g} s x "
             f"{self.n_sub} liquid sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(self.bodies)} coupled spheres"
-            + "".join(f", {text}" for text in (d.progress() for d in self.drivers) if text))
+            + "".join(f", {text}" for text in (driver.progress() for driver in self.drivers) if text))
         self.last_progress = now
