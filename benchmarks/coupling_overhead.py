@@ -45,9 +45,9 @@ def dem_only(spacing: float, steps: int) -> float:
 
 def coupled(spacing: float, workdir: Path) -> dict:
     out = workdir / f"coupled_{spacing}.h5"
-    lattice = json.dumps([{"lo": [0.05, 0.05, 0.05], "hi": [0.45, 0.45, 0.45], "spacing": spacing, "radius": 0.01}])
+    lattice = [{"lo": [0.05, 0.05, 0.05], "hi": [0.45, 0.45, 0.45], "spacing": spacing, "radius": 0.01}]
     t0 = time.perf_counter()
-    code = run_coupled_scene(SCENE, out, [f"solids.lattices={lattice}"], timeout_s=1200)
+    code = run_coupled_scene(SCENE, out, {"solids.lattices": lattice}, timeout_s=1200)
     total = time.perf_counter() - t0
     if code != 0:
         raise RuntimeError(f"coupled run failed ({code})")

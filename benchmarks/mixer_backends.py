@@ -35,6 +35,7 @@ REPO = HERE.parent
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
 from sphdem.mixer.experiment import prepare_packing, run_mixer  # noqa: E402
+from sphdem.scene import overrides_from  # noqa: E402
 
 SCENE = REPO / "studies" / "mixer" / "scene_paper.json"
 PAPER_END = 20.2  # [s], Table 4's simulated time (scene_paper.json)
@@ -78,7 +79,7 @@ def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, wo
     if dem == "yade":
         sets.append(f"dem.threads={parallel}")
     start = time.perf_counter()
-    rc = run_mixer(SCENE, out, sets, timeout_s=3600, plots=False, dem=dem, ranks=parallel if dem == "liggghts" else 1)
+    rc = run_mixer(SCENE, out, overrides_from(sets), timeout_s=3600, plots=False, dem=dem, ranks=parallel if dem == "liggghts" else 1)
     row = {"backend": dem, "parallel": parallel, "parallel_kind": "MPI ranks" if dem == "liggghts" else "threads",
            "solids": count, "simulated_s": sim_time, "exit": rc, "total_wall_s": time.perf_counter() - start}
     if rc == 0:

@@ -213,7 +213,7 @@ def run_point(case: str, s: dict, workdir: str, t_end: float) -> dict:
         from sphdem.coupled_run import run_coupled_scene
         sets = [f"liquid.particle_spacing={s['spacing']}", f"dem.dt={s['dem_dt']}"]
         h5 = workdir / "settling.h5"
-        code = run_coupled_scene(verification.STUDIES / "settling_sphere" / "scene.json", h5, sets,
+        code = run_coupled_scene(verification.STUDIES / "settling_sphere" / "scene.json", h5, overrides_from(sets),
                                  timeout_s=COUPLED_TIMEOUT_S)
         r = {"status": "completed" if code == 0 else ("timeout" if code == 124 else f"exit code {code}")}
         out = {"error": None}

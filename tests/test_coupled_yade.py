@@ -5,6 +5,7 @@ import h5py
 import numpy as np
 import pytest
 
+from sphdem.scene import overrides_from
 from sphdem import verification
 from sphdem.analysis import settling
 from sphdem.coupled_run import run_coupled_scene
@@ -14,7 +15,7 @@ SCENE = verification.STUDIES / "settling_sphere" / "scene.json"
 
 def coupled(tmp_path, name, *sets):
     out = tmp_path / f"{name}.h5"
-    assert run_coupled_scene(SCENE, out, list(sets), timeout_s=300) == 0
+    assert run_coupled_scene(SCENE, out, overrides_from(sets), timeout_s=300) == 0
     return out
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
+from sphdem.scene import overrides_from
 from sphdem import scene as scene_mod
 from sphdem.output import read_series, read_snapshots
 from sphdem.run import run_scene
@@ -71,7 +72,7 @@ from test_mixer_run import SCENE as MIXER_SCENE, TINY  # noqa: E402
 def mixer_run(tmp_path, name, *sets, dem="yade"):
     from sphdem.mixer.experiment import run_mixer
     out = tmp_path / f"{name}.h5"
-    rc = run_mixer(MIXER_SCENE, out, TINY + list(sets), timeout_s=900, plots=False, dem=dem)
+    rc = run_mixer(MIXER_SCENE, out, overrides_from(TINY + list(sets)), timeout_s=900, plots=False, dem=dem)
     return rc, out
 
 

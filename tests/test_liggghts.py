@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
+from sphdem.scene import overrides_from
 from sphdem import verification
 from sphdem.analysis import settling
 from sphdem.coupled_run import run_coupled_scene
@@ -86,7 +87,7 @@ def test_liggghts_contact_is_the_linear_spring_dashpot(tmp_path):
 def settling_runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("settle")
     runs = {"yade": d / "yade.h5", "liggghts": d / "lig.h5", "liggghts_2": d / "lig2.h5"}
-    assert run_coupled_scene(SETTLING, runs["yade"], [], timeout_s=300) == 0
+    assert run_coupled_scene(SETTLING, runs["yade"], {}, timeout_s=300) == 0
     assert run_coupled(SETTLING, runs["liggghts"], {}, 1, timeout_s=300) == 0
     assert run_coupled(SETTLING, runs["liggghts_2"], {}, 2, timeout_s=300) == 0
     return runs
@@ -152,12 +153,12 @@ def tiny_mixers(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmixer")
     bed = [f"mixer.packing_file={d / 'bed.npz'}"]
     runs = {name: d / f"{name}.h5" for name in ("one", "two", "seed2", "yade")}
-    assert run_mixer(MIXER, runs["one"], TINY + bed, timeout_s=600, plots=False, dem="liggghts") == 0
-    assert run_mixer(MIXER, runs["two"], TINY + bed, timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
+    assert run_mixer(MIXER, runs["one"], overrides_from(TINY + bed), timeout_s=600, plots=False, dem="liggghts") == 0
+    assert run_mixer(MIXER, runs["two"], overrides_from(TINY + bed), timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
     # Another seed: another fill (its own bed) and another liquid thinning, for the run-to-run scatter.
-    assert run_mixer(MIXER, runs["seed2"], TINY + ["mixer.seed=2", f"mixer.packing_file={d / 'bed2.npz'}"],
+    assert run_mixer(MIXER, runs["seed2"], overrides_from(TINY + ["mixer.seed=2", f"mixer.packing_file={d / 'bed2.npz'}"]),
                      timeout_s=600, plots=False, dem="liggghts") == 0
-    assert run_mixer(MIXER, runs["yade"], TINY + bed + ["mixer.refill=never"], timeout_s=600, plots=False) == 0
+    assert run_mixer(MIXER, runs["yade"], overrides_from(TINY + bed + ["mixer.refill=never"]), timeout_s=600, plots=False) == 0
     return runs
 
 
@@ -217,7 +218,7 @@ def test_a_very_light_sphere_relaxes_without_overshoot_through_both_backends(tmp
     # sphere's velocity is the liquid's at that half step; the dense settling sphere agrees to 6e-5).
     sets = {"solids.density": 0.5, "time.end": 1.3, "output.series_interval": 0.01}
     yade_out, lig_out = tmp_path / "yade.h5", tmp_path / "lig.h5"
-    assert run_coupled_scene(SETTLING, yade_out, [f"{k}={v}" for k, v in sets.items()], timeout_s=300) == 0
+    assert run_coupled_scene(SETTLING, yade_out, sets, timeout_s=300) == 0
     assert run_coupled(SETTLING, lig_out, sets, 1, timeout_s=300) == 0
     rise = {}
     for name, out in (("yade", yade_out), ("liggghts", lig_out)):

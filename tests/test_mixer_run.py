@@ -9,6 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
+from sphdem.scene import overrides_from
 from sphdem.mixer.experiment import run_mixer
 from conftest import REPO
 
@@ -21,7 +22,7 @@ TINY = ["mixer.vessel_diameter=0.2", "mixer.vessel_height=0.2", "mixer.blade_len
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("mixer") / "tiny.h5"
-    assert run_mixer(SCENE, out, TINY, timeout_s=600) == 0
+    assert run_mixer(SCENE, out, overrides_from(TINY), timeout_s=600) == 0
     return out
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, load_scene
+from sphdem.scene import overrides_from
 from sphdem import _core
 from sphdem.output import read_series, read_snapshots
 from sphdem.run import run_scene
@@ -124,7 +125,7 @@ def test_coupled_mixer_killed_and_restarted_matches_the_uninterrupted_run(tmp_pa
     from sphdem.mixer.experiment import run_mixer
     bed = ["mixer.packing_file=" + str(tmp_path / "bed.npz")]  # one bed for both runs
     whole = tmp_path / "whole.h5"
-    assert run_mixer(MIXER_SCENE, whole, TINY_MIXER + bed, timeout_s=600, plots=False) == 0
+    assert run_mixer(MIXER_SCENE, whole, overrides_from(TINY_MIXER + bed), timeout_s=600, plots=False) == 0
     cut = tmp_path / "cut.h5"
     sets = [a for s in TINY_MIXER + bed for a in ("--set", s)]
     cmd = [sys.executable, "-m", "sphdem", "mixer", "--out", str(cut), "--no-plots", *sets]
@@ -151,7 +152,7 @@ def test_coupled_settling_sphere_restarts_across_the_release(tmp_path, one_threa
     from sphdem import coupled_checkpoint
     from sphdem.coupled_run import run_coupled_scene
     scene = REPO / "studies" / "settling_sphere" / "scene.json"
-    sets = ["time.end=1.6", "output.checkpoint_interval=0.6", "output.series_interval=0.01"]
+    sets = {"time.end": 1.6, "output.checkpoint_interval": 0.6, "output.series_interval": 0.01}
     whole = tmp_path / "whole.h5"
     assert run_coupled_scene(scene, whole, sets, timeout_s=300) == 0
     found = coupled_checkpoint.existing(whole)
@@ -171,10 +172,10 @@ def test_coupled_restart_refusals(tmp_path):
     from sphdem.scene import SceneError
     scene = REPO / "studies" / "settling_sphere" / "scene.json"
     with pytest.raises(_core.ParameterError, match="no coupled checkpoint"):
-        run_coupled_scene(scene, tmp_path / "never.h5", ["output.checkpoint_interval=0.5"], restart=True)
+        run_coupled_scene(scene, tmp_path / "never.h5", {"output.checkpoint_interval": 0.5}, restart=True)
     with pytest.raises(SceneError, match="reach_update_steps"):
-        run_coupled_scene(scene, tmp_path / "r.h5", ["output.checkpoint_interval=0.5",
-                                                    "coupling.reach_update_steps=10"])
+        run_coupled_scene(scene, tmp_path / "r.h5", {"output.checkpoint_interval": 0.5,
+                                                    "coupling.reach_update_steps": 10})
     from sphdem.liggghts.run import run_coupled
     with pytest.raises(SceneError, match="YADE backend"):
         run_coupled(scene, tmp_path / "l.h5", {"output.checkpoint_interval": 0.5})

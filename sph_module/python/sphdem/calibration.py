@@ -44,7 +44,7 @@ STUDIES = Path(__file__).resolve().parents[3] / "studies"
 def settling_speed(scene_file: Path, k_visc: float, workdir: Path, sets: list[str] = ()) -> dict:
     out = workdir / f"settling_k{k_visc:.4f}.h5"
     sets = [*sets, f"coupling.viscous_multiplier={k_visc}"]
-    code = run_coupled_scene(scene_file, out, sets, timeout_s=3600)
+    code = run_coupled_scene(scene_file, out, overrides_from(sets), timeout_s=3600)
     if code != 0:
         raise RuntimeError(f"settling run with k_visc = {k_visc} failed (exit {code})")
     scene = scene_mod.load(scene_file, overrides_from(sets))

@@ -154,7 +154,7 @@ def main(argv=None) -> int:
         if args.command == "mixer":
             from sphdem.mixer.experiment import run_mixer
             try:
-                return run_mixer(args.scene, args.out, args.set, args.timeout, not args.no_plots,
+                return run_mixer(args.scene, args.out, overrides_from(args.set), args.timeout, not args.no_plots,
                                  dem=args.dem, ranks=args.ranks, restart=args.restart)
             except RuntimeError as err:  # the fill failed; YADE printed why above
                 print(f"sphdem: error: {err}", file=sys.stderr)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from sphdem import coupled_checkpoint, scene as scene_mod
-from sphdem.scene import overrides_from
+from sphdem.scene import format_overrides
 from sphdem.preflight import has_solids, preflight
 from sphdem.job_report import run_coupled_job
 from sphdem.yade.launcher import build_command, coupled_env
@@ -37,13 +37,15 @@ def coupled_command(scene_path: Path, out: Path, sets: list[str], dem_threads: i
     return build_command(yade_script, fluid, [str(scene_path), *set_args], yade_threads=dem_threads)
 
 
-def run_coupled_scene(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
+def run_coupled_scene(scene_path: Path, out: Path, overrides: dict, timeout_s: float | None = None,
                       restart: bool = False) -> int:
-    """Runs the coupled scene; `restart` continues an interrupted run from its newest checkpoint pair."""
+    """Runs the coupled scene with `overrides` (dotted scene keys -> values); `restart` continues an
+    interrupted run from its newest checkpoint pair."""
+    sets = format_overrides(overrides)  # the two programs' --set arguments
     # Both programs run in the repository; paths the user gave relative to where they are must not
     # change meaning there.
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
-    scene = scene_mod.load(scene_path, overrides_from(sets))  # fail here, before MPI starts, on a bad scene
+    scene = scene_mod.load(scene_path, overrides)  # fail here, before MPI starts, on a bad scene
     if not has_solids(scene):
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")

@@ -5,7 +5,7 @@ Every caller that runs a coupled scene, fills a mixer or words a run's time spli
 package (as sphdem.yade and sphdem.liggghts are) plus one entry in BACKENDS.
 
 Overrides are a dict of dotted scene keys (sphdem.scene.overrides_from parses --set pairs into one);
-an adapter whose launcher takes --set strings formats them (sphdem.scene.format_overrides).
+only the launchers that start other programs format them back (sphdem.scene.format_overrides).
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from sphdem.scene import SceneError, format_overrides
+from sphdem.scene import SceneError
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class DemBackend:
 
 def _yade_run(scene: Path, out: Path, overrides: dict, ranks: int, timeout_s: float | None, restart: bool) -> int:
     from sphdem.coupled_run import run_coupled_scene
-    return run_coupled_scene(scene, out, format_overrides(overrides), timeout_s, restart=restart)
+    return run_coupled_scene(scene, out, overrides, timeout_s, restart=restart)
 
 
 def _yade_fill(resolved_scene: Path, packing: Path, scene: dict, ranks: int) -> None:

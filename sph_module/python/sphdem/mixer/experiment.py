@@ -20,7 +20,6 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.dem_backends import backend
-from sphdem.scene import overrides_from
 from sphdem.mixer.scene_section import expand
 
 # Keys that change the settled bed; anything else (liquid, schedule, time) reuses it.
@@ -119,13 +118,13 @@ def dem_statistics(out: Path) -> dict:
     return stats
 
 
-def run_mixer(scene_path: Path, out: Path, sets: list[str], timeout_s: float | None = None,
+def run_mixer(scene_path: Path, out: Path, overrides: dict, timeout_s: float | None = None,
               plots: bool = True, dem: str = "yade", ranks: int = 1, restart: bool = False) -> int:
-    """Fill (or reuse the bed), coupled run, plots; `restart` continues an interrupted coupled run from its
-    newest checkpoints (the bed is the one it ran with: same fill key)."""
+    """Fill (or reuse the bed), coupled run, plots; `overrides`: dotted scene keys -> values; `restart`
+    continues an interrupted coupled run from its newest checkpoints (the bed is the one it ran with:
+    same fill key)."""
     scene_path, out = Path(scene_path).resolve(), Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
-    overrides = overrides_from(sets)
     dem_backend = backend(dem)
     default_packing = out.with_suffix((f".{dem}" if dem_backend.result_suffix else "") + ".packing.npz")
     packing = Path(overrides.get("mixer.packing_file") or default_packing).resolve()
