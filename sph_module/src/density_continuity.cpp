@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include "sphdem/errors.hpp"
+#include "sphdem/pair_kernel_cache.hpp"
 #include "sphdem/pair_terms.hpp"
 
 namespace sphdem {
@@ -62,15 +63,8 @@ void rate_pairs(const RateInput& in, ScatterBuffers& scatter, double* grad, doub
         double dx, dy, dz;
         in.domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
-        if (r2 >= support2) {
-          grad[k] = 0.0;
-          if constexpr (StoreValue) value[k] = 0.0;
-          continue;
-        }
         double W, F;
-        kernel.value_and_derivative_over_r(std::sqrt(r2), W, F);
-        grad[k] = F;
-        if constexpr (StoreValue) value[k] = W;
+        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
         const bool liquid_pair = k < mid[i];
         const double* uj = liquid_pair ? &u[3 * j] : &vb[3 * j];  // a wall moves with its own velocity
         const double u_dot_x = (ui - uj[0]) * dx + (vi - uj[1]) * dy + (wi - uj[2]) * dz;

@@ -4,6 +4,7 @@
 
 #include <omp.h>
 
+#include "sphdem/pair_kernel_cache.hpp"
 #include "sphdem/scatter_buffers.hpp"
 
 namespace sphdem {
@@ -32,15 +33,8 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         double dx, dy, dz;
         domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
-        if (r2 >= support2) {
-          grad[k] = 0.0;
-          if constexpr (StoreValue) value[k] = 0.0;
-          continue;
-        }
         double W, F;
-        kernel.value_and_derivative_over_r(std::sqrt(r2), W, F);
-        grad[k] = F;
-        if constexpr (StoreValue) value[k] = W;
+        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
         rho_i += m[j] * W;
         if (k < mid[i]) rho[j] += m[i] * W;  // liquid half list: the partner gets its share too
       }
