@@ -46,8 +46,8 @@ SCHEMA = {
         "density": {
             "method": ("summation", "'summation' (eq 3, the paper's; needed by coupled runs, whose eq 15 adds the "
                                     "solids to it) or 'continuity' (d rho/dt from the velocity field, with "
-                                    "delta-SPH diffusion: a free surface keeps rho0 and a liquid at rest has no "
-                                    "single-particle pressure noise; docs/validation.md)"),
+                                    "delta-SPH diffusion: a free surface keeps rho0, and a still tank's particles are "
+                                    "within 0.33 % of hydrostatic instead of 3 %; docs/validation.md)"),
             "diffusion": (0.1, "delta of the density diffusion with 'continuity' (Molteni & Colagrossi 2009: 0.1); "
                                "0 = plain continuity [-]"),
             "hydrostatic_correction": (True, "diffuse only the departure from the hydrostatic density profile "
