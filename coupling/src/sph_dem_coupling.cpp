@@ -388,7 +388,7 @@ void SphDemCoupling::find_pairs(const ParticleArrays& p) {
 
   const std::size_t n = p.count;
   const double* x = p.position.data();
-  const bool any_periodic = domain_.periodic[0] || domain_.periodic[1] || domain_.periodic[2];
+  const bool any_periodic = domain_.any_periodic();
   const bool finite_volume = params_.sphere_model == SphereModel::finite_volume;
   thread_.resize(std::max(1, omp_get_max_threads()));
   for (auto& t : thread_) {

@@ -99,7 +99,7 @@ void continuity_density_rate(const ParticleArrays& p, const NeighbourList& nl, c
   std::fill(rate, rate + p.count, 0.0);
   scatter.prepare(rate, p.count, 0.0);
   const RateInput in{p, nl, domain, fluid, settings, body, velocity_liquid};
-  const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
+  const bool periodic = domain.any_periodic();
   double* grad = pair_gradient.data();
   double* value = pair_value ? pair_value->data() : nullptr;
   const bool diffusion = settings.diffusion > 0.0;

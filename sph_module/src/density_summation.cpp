@@ -58,7 +58,7 @@ void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain&
   for (std::size_t i = 0; i < n; ++i)
     if (p.is_fluid(i)) density[i] = p.mass[i] * w0;
   scatter.prepare(density, n, 0.0);
-  const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
+  const bool periodic = domain.any_periodic();
   double* value = pair_value ? pair_value->data() : nullptr;
   if (periodic)
     value ? sum_pairs<true, true>(p, nl, domain, kernel, scatter, pair_gradient.data(), value)

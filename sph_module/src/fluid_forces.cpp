@@ -116,7 +116,7 @@ double add_fluid_pair_forces(const ParticleArrays& p, const NeighbourList& nl, c
   work.acc_scatter.prepare(acc, 3 * n, 0.0);
   work.rate_scatter.prepare(work.rate.data(), n, 0.0);
   const PairLoopInput in{p, nl, domain, fluid, grad, uvis, work.p_over_rho2.data()};
-  const bool periodic = domain.periodic[0] || domain.periodic[1] || domain.periodic[2];
+  const bool periodic = domain.any_periodic();
   const bool artificial = fluid.artificial_viscosity > 0.0;
   // One instantiation per combination of the compile-time switches; a new switch adds one index.
   using Loop = void (*)(const PairLoopInput&, ScatterBuffers&, ScatterBuffers&);

@@ -82,7 +82,7 @@ void sum_shifting_terms(const ParticleArrays& p, const NeighbourList& nl, const 
   sums.scatter.prepare(sums.values.data(), sums.values.size(), 0.0);
   const double R = s.clustering_weight;
   const double inv_w_dx = R > 0.0 ? 1.0 / kernel.value(s.spacing) : 0.0;
-  if (domain.periodic[0] || domain.periodic[1] || domain.periodic[2])
+  if (domain.any_periodic())
     sum_pairs<true>(p, nl, domain, R, inv_w_dx, pair_gradient, pair_value, sums.scatter);
   else
     sum_pairs<false>(p, nl, domain, R, inv_w_dx, pair_gradient, pair_value, sums.scatter);

@@ -128,7 +128,7 @@ void Simulation::compute_rates() {
     const bool need_value = c.shifting.enabled && c.shifting.clustering_weight > 0.0;
     if (c.density.continuity())  // the density is state; here only its rate
       continuity_density_rate(p, neighbours_, c.domain, fluid, c.density, body, viscous_velocity_.data(),
-                              density_rate_.data(), pair_gradient_, density_rate_scatter_,
+                              density_rate_.data(), pair_gradient_, density_scatter_,
                               need_value ? &pair_value_ : nullptr);
     else
       sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_,

@@ -44,6 +44,9 @@ struct Domain {
     }
   }
 
+  // Whether any axis wraps: the pair loops then take the minimum-image separation (a template switch).
+  bool any_periodic() const { return periodic[0] || periodic[1] || periodic[2]; }
+
   bool contains(const double* x) const {
     for (int a = 0; a < 3; ++a)
       if (!periodic[a] && (x[a] < lo[a] || x[a] > hi[a])) return false;

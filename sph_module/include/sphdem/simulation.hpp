@@ -122,7 +122,7 @@ class Simulation {
   SimulationConfig config_;
   NeighbourList neighbours_;
   std::vector<std::shared_ptr<ExternalTerm>> external_terms_;
-  ScatterBuffers density_scatter_;
+  ScatterBuffers density_scatter_;  // the density pass: summed density or, with continuity, its rate
   ImplicitViscositySolver implicit_solver_;
   ImplicitSolveStats implicit_stats_;
   std::vector<double> drag_rate_, drag_target_;
@@ -134,7 +134,6 @@ class Simulation {
   std::vector<double> shift_;            // this drift's shift per particle [m]
   std::vector<double> density_rate_;     // continuity: d rho/dt at the last evaluation [kg/m^3/s]
   std::vector<double> density_half_;     // continuity: rho(n+1/2) during a step [kg/m^3]
-  ScatterBuffers density_rate_scatter_;
   TimeStepBounds bounds_;
   double time_ = 0.0, dt_ = 0.0;
   double step_dt_ = 0.0;  // dt of the step begun by begin_step()

@@ -87,6 +87,11 @@ def hydrostatic_reference(points: np.ndarray, scene: dict, dx: float) -> tuple[f
     return float(s.min() - 0.5 * dx), float(s.max() + 0.5 * dx)
 
 
+def tait_stiffness(liquid: dict) -> float:
+    """B = c0^2 rho0 / gamma [Pa] of eq 5 (gamma = 7, as tait_eos.hpp)."""
+    return liquid["sound_speed"] ** 2 * liquid["rest_density"] / 7.0
+
+
 def start_density(points: np.ndarray, scene: dict, reference) -> np.ndarray:
     """The density [kg/m^3] each liquid particle of the uncompressed fill starts with when the density is
     integrated (liquid.density.method = 'continuity'): rho0, or with liquid.hydrostatic_start the Tait
@@ -97,9 +102,8 @@ def start_density(points: np.ndarray, scene: dict, reference) -> np.ndarray:
     g_norm = float(np.linalg.norm(scene["gravity"]))
     if not liq["hydrostatic_start"] or reference is None or g_norm == 0:
         return np.full(len(points), rho0)
-    stiffness = liq["sound_speed"] ** 2 * rho0 / 7.0
     depth = np.clip(reference[1] - points @ (-np.array(scene["gravity"]) / g_norm), 0.0, None)
-    return rho0 * (1.0 + rho0 * g_norm * depth / stiffness) ** (1.0 / 7.0)
+    return rho0 * (1.0 + rho0 * g_norm * depth / tait_stiffness(liq)) ** (1.0 / 7.0)
 
 
 def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float, reference=None) -> np.ndarray:
@@ -118,8 +122,7 @@ def hydrostatic_compression(points: np.ndarray, scene: dict, dx: float, referenc
         return points
     up = -g / g_norm
     liq = scene["liquid"]
-    stiffness = liq["sound_speed"] ** 2 * liq["rest_density"] / 7.0
-    a = liq["rest_density"] * g_norm / stiffness
+    a = liq["rest_density"] * g_norm / tait_stiffness(liq)
     s0, top = reference
 
     def mapped(s):

@@ -19,9 +19,8 @@ from sphdem.scene import SceneError
 @dataclass(frozen=True)
 class DemBackend:
     name: str
-    # What `parallel` counts in the calls below: YADE's OpenMP threads come from the scene (dem.threads),
-    # LIGGGHTS' MPI ranks from the command line (--ranks).
-    parallel: str
+    # `ranks` in the calls below is LIGGGHTS' MPI ranks (--ranks); YADE takes its OpenMP threads from the
+    # scene (dem.threads) and ignores it.
     # (scene path, result path, overrides, ranks, timeout [s] or None, restart) -> exit code
     # (0 completed, 2 error, 3 unstable)
     run_coupled: Callable[[Path, Path, dict, int, float | None, bool], int]
@@ -73,9 +72,9 @@ def _liggghts_split(wall: float, stages: dict, stats: dict) -> str:
 
 
 BACKENDS = {
-    "yade": DemBackend("yade", "threads (dem.threads)", _yade_run, _yade_fill, _yade_split,
+    "yade": DemBackend("yade", _yade_run, _yade_fill, _yade_split,
                        resumes_studies=True, result_suffix=""),
-    "liggghts": DemBackend("liggghts", "MPI ranks (--ranks)", _liggghts_run, _liggghts_fill, _liggghts_split,
+    "liggghts": DemBackend("liggghts", _liggghts_run, _liggghts_fill, _liggghts_split,
                            resumes_studies=False, result_suffix="_liggghts",
                            overlap_sampling=" (sampled every min(0.05 s, end / 20))"),
 }

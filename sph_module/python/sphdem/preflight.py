@@ -5,12 +5,7 @@ sphere outside the domain, behind a wall or overlapping another), the fixed time
 limit (the engine), and what a coupled run needs besides (dem.dt)."""
 from __future__ import annotations
 
-from sphdem.scene import SceneError
-
-
-def has_solids(scene: dict) -> bool:
-    sol = scene["solids"]
-    return bool(sol["spheres"] or sol["lattices"] or sol["packing_file"])
+from sphdem.scene import SceneError, has_solids  # noqa: F401 (has_solids: re-exported for the launchers)
 
 
 def require_dem_dt(scene: dict) -> None:

@@ -375,7 +375,7 @@ def validate(raw: dict) -> dict:
             raise SceneError(f"scene key '{p}.radius' = {lat['radius']}: must be <= spacing/2 = {lat['spacing'] / 2} "
                              "(lattice spheres must not overlap)")
         sol["lattices"][k] = lat
-    if s["liquid"]["density"]["method"] == "continuity" and (sol["spheres"] or sol["lattices"] or sol["packing_file"]):
+    if s["liquid"]["density"]["method"] == "continuity" and has_solids(s):
         raise SceneError("scene key 'liquid.density.method' = 'continuity': not available with solids (the coupling's "
                          "eq 15 adds the solids' volume to a summed density); use 'summation' in coupled scenes")
     cp = s["coupling"]
@@ -400,6 +400,12 @@ def validate(raw: dict) -> dict:
         raise SceneError("scene key 'stability.max_density_ratio' must be > 1")
     st["max_mach"] = _number(st["max_mach"], "stability.max_mach", positive=True)
     return s
+
+
+def has_solids(scene: dict) -> bool:
+    """Whether a validated scene has solids (spheres, lattices or a packing file): a coupled scene."""
+    sol = scene["solids"]
+    return bool(sol["spheres"] or sol["lattices"] or sol["packing_file"])
 
 
 def read_raw(path: str | Path, overrides: dict | None = None) -> dict:
