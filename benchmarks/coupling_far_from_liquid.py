@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
 from sphdem import _core, scene as scene_mod  # noqa: E402
-from sphdem.build import make_simulation  # noqa: E402
+from sphdem.liquid.build import make_simulation  # noqa: E402
 
 N_SPHERES, STEPS = 5000, 200
 

@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
-from sphdem.coupled_run import run_coupled_scene  # noqa: E402
+from sphdem.yade.coupled_run import run_coupled_scene  # noqa: E402
 from sphdem.yade.launcher import mpi_env  # noqa: E402
 
 SCENE = REPO / "studies" / "coupling_overhead" / "scene.json"

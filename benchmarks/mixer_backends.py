@@ -34,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
-from sphdem.mixer.experiment import prepare_packing, run_mixer  # noqa: E402
+from sphdem.mixer_experiment import prepare_packing, run_mixer  # noqa: E402
 from sphdem.scene import overrides_from  # noqa: E402
 
 SCENE = REPO / "studies" / "mixer" / "scene_paper.json"

@@ -11,7 +11,7 @@ This sweeps N x max_overlap, two seeds each, on the default mixer (studies/mixer
            backend_agreement.py), so errors below 2 sigma are reported as "within the scatter" and count
            as equal on the front;
   overlap  the largest solid overlap / d, against the rule's own target;
-  contact  what the DEM step makes of a sphere-sphere impact (sphdem.mixer.contact.stepped_impact): the
+  contact  what the DEM step makes of a sphere-sphere impact (sphdem.scene.mixer_contact.stepped_impact): the
            restitution against Table 4's e = 0.8 (explicit steps return more: 0.836 at N = 10);
   cost     wall time of the coupled loop (the fill is shared by nothing here and reported apart).
 
@@ -48,7 +48,7 @@ sys.path.insert(0, str(HERE))
 
 from speed_vs_error import front_slack, pareto_front  # noqa: E402
 from sphdem import scene as scene_mod  # noqa: E402
-from sphdem.mixer.contact import stepped_impact  # noqa: E402
+from sphdem.scene.mixer_contact import stepped_impact  # noqa: E402
 
 RESULTS = HERE / "results" / "mixer_speed_vs_error.json"
 PLOT = REPO / "docs" / "mixer" / "pareto_mixer.png"

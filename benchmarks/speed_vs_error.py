@@ -210,7 +210,7 @@ def run_point(case: str, s: dict, workdir: str, t_end: float) -> dict:
         from sphdem import verification
         from sphdem.analysis import settling
         from sphdem.scene import overrides_from
-        from sphdem.coupled_run import run_coupled_scene
+        from sphdem.yade.coupled_run import run_coupled_scene
         sets = [f"liquid.particle_spacing={s['spacing']}", f"dem.dt={s['dem_dt']}"]
         h5 = workdir / "settling.h5"
         code = run_coupled_scene(verification.STUDIES / "settling_sphere" / "scene.json", h5, overrides_from(sets),

@@ -56,7 +56,8 @@ def _vmrss_kb() -> int:
 def worker(dx: float, steps: int, warmup: int) -> dict:
     """One case in this process (called in a fresh subprocess): build, warm up, time `steps` steps."""
     sys.path.insert(0, str(REPO / "sph_module" / "python"))
-    from sphdem import build, scene as scene_mod
+    from sphdem import scene as scene_mod
+    from sphdem.liquid import build
 
     scene = scene_mod.load(SCENE, {"liquid.particle_spacing": dx})
     rss0 = _vmrss_kb()

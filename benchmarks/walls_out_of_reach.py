@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
 from sphdem import scene as scene_mod  # noqa: E402
-from sphdem.build import make_simulation  # noqa: E402
+from sphdem.liquid.build import make_simulation  # noqa: E402
 
 STEPS = 200
 LID = {"name": "lid", "plane": {"point": [0, 0, 0.45], "normal": [0, 0, -1]}}

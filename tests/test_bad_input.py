@@ -7,7 +7,7 @@ import pytest
 
 from conftest import REPO, load_scene
 from sphdem import ParameterError
-from sphdem.build import make_simulation
+from sphdem.liquid.build import make_simulation
 from sphdem.scene import SceneError
 
 
@@ -38,7 +38,7 @@ def test_unknown_key_is_named_with_allowed_keys():
 def test_zero_mass_and_nonpositive_h_rejected_by_engine():
     scene = load_scene("hydrostatic")
     from sphdem import _core
-    from sphdem.build import make_config, make_particles
+    from sphdem.liquid.build import make_config, make_particles
     parts = make_particles(scene)
     cfg = make_config(scene, parts)
     parts["mass"][5] = 0.0
@@ -53,7 +53,7 @@ def test_zero_mass_and_nonpositive_h_rejected_by_engine():
 def test_liquid_behind_a_wall_is_refused():
     scene = load_scene("hydrostatic")
     from sphdem import _core
-    from sphdem.build import make_config, make_particles
+    from sphdem.liquid.build import make_config, make_particles
     parts = make_particles(scene)
     cfg = make_config(scene, parts)
     parts["position"][0] = [0.05, 0.05, -0.004]  # below the floor, inside the domain box

@@ -1,6 +1,6 @@
 """A sweep of bad inputs through the command line, as a user meets them: each one exits 2 with a single
 line that names the scene key (or the sphere, region or wall) and the rule it broke, and no traceback.
-`sphdem check` runs every check a run makes before its first step (sphdem.preflight), so the sweep goes
+`sphdem check` runs every check a run makes before its first step (sphdem.liquid.preflight), so the sweep goes
 through `check`; a few cases are run through `run` and `coupled` too, which must refuse them alike.
 (Single rules at the API level: tests/test_bad_input.py.)"""
 import json

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from sphdem import scene as scene_mod
-from sphdem.build import make_simulation
-from sphdem.coupling_setup import make_coupling
+from sphdem.liquid.build import make_simulation
+from sphdem.coupling.setup import make_coupling
 
 RHO, G, DX = 1000.0, 9.81, 0.01
 SIDE, DEPTH, CENTRE_Z = 0.12, 0.3, 0.06
@@ -87,7 +87,7 @@ def test_a_neutral_sphere_stays_put():
     # (measured at R = 0.5 dx: 0.33 of that bound, and 0.91 at R = dx where the held force is 1.2 % high;
     # eq 15 as printed drifts at 7.6x and 18x the bound). Stepped as YADE's
     # NewtonIntegrator steps (v += dt F / M, x += dt v), with the masses, step and weight handed to the
-    # coupling for its relaxation factor, as sphdem/coupled_liquid.py does.
+    # coupling for its relaxation factor, as sphdem/coupling/coupled_liquid.py does.
     radius = 0.5 * DX
     sim, coupling, X, R = tank_with_sphere(radius)
     V = 4 / 3 * math.pi * radius ** 3

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import load_scene
 from sphdem import verification
-from sphdem.build import SLIDING_BOUNDARY, make_simulation
+from sphdem.liquid.build import SLIDING_BOUNDARY, make_simulation
 
 
 @pytest.fixture(scope="module")

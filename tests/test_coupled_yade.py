@@ -8,7 +8,7 @@ import pytest
 from sphdem.scene import overrides_from
 from sphdem import verification
 from sphdem.analysis import settling
-from sphdem.coupled_run import run_coupled_scene
+from sphdem.yade.coupled_run import run_coupled_scene
 
 SCENE = verification.STUDIES / "settling_sphere" / "scene.json"
 

@@ -14,7 +14,7 @@ import pytest
 
 from conftest import load_scene
 from sphdem import _core, scene as scene_mod
-from sphdem.build import FLUID, make_config, make_particles
+from sphdem.liquid.build import FLUID, make_config, make_particles
 
 RHO0, G = 1000.0, 9.81
 

@@ -1,5 +1,5 @@
 """The DEM's side of the SPH-DEM drag: the relaxation factor of the coupling (coupling/include/sphdem/coupling/
-darcy.hpp, relaxation_factor; handed the DEM masses, step and other forces by sphdem/coupled_liquid.py).
+darcy.hpp, relaxation_factor; handed the DEM masses, step and other forces by sphdem/coupling/coupled_liquid.py).
 
 YADE and LIGGGHTS add the liquid's force to a sphere explicitly, v' = v + dt F / M. With the plain drag
 K (u - v) that multiplies the sphere's velocity relative to the liquid by 1 - K dt / M per step: stable only
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.coupled_liquid import CoupledLiquid
+from sphdem.coupling.coupled_liquid import CoupledLiquid
 
 R, DEM_DT = 0.006, 1e-4  # sphere radius [m], DEM step [s]
 
@@ -135,7 +135,7 @@ def test_relaxed_drag_keeps_the_slip_of_a_sphere_pulled_by_its_weight(tmp_path):
     # DEM phi (F_p + M g + K (u - v)) - M g. Measured: 1.8 % apart after 50 steps, 1.7 % after 100 (the
     # sphere moving through the lattice changes K by a few %). Bound 5 %. Without the weight the relaxed
     # slip would come out M g / (phi K), 1 / phi(1) = 1.58 times too large: checked too. (Contacts are not
-    # handed over: sphdem/coupled_liquid.py, _other_forces, says why.)
+    # handed over: sphdem/coupling/coupled_liquid.py, _other_forces, says why.)
     (tmp_path / "probe").mkdir()
     liq = liquid(tmp_path / "probe")
     liq.coupling.set_spheres(np.array([[0.05, 0.05, 0.05]]), np.zeros((1, 3)), np.array([R]))

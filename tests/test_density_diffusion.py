@@ -8,9 +8,9 @@ import pytest
 
 from conftest import REPO
 from sphdem import scene as scene_mod, verification
-from sphdem.build import make_simulation
-from sphdem.output import read_series
-from sphdem.run import run_scene
+from sphdem.liquid.build import make_simulation
+from sphdem.liquid.output import read_series
+from sphdem.liquid.run import run_scene
 
 DX, H_FACTOR, C0, DELTA = 0.01, 1.3, 10.0, 0.1
 H = H_FACTOR * DX

@@ -1,5 +1,5 @@
 """Fills that start at rest (issue 16, item 2): a cylinder's ring fill gets per-particle masses
-(sphdem/fill_mass.py) so that its summation density is rho0 before anything moves, as the lattice's is.
+(sphdem/liquid/fill_mass.py) so that its summation density is rho0 before anything moves, as the lattice's is.
 
 Before: the ring fill took the cubic lattice's mass; its kernel sums differ by 0.65 % (std) from
 particle to particle and +0.29 % on average (dx = 20 mm, h = 1.3 dx), and a 1 m column started 34 %
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.build import make_simulation
-from sphdem.fill_mass import _kernel, lattice_neighbour_count
+from sphdem.liquid.build import make_simulation
+from sphdem.liquid.fill_mass import _kernel, lattice_neighbour_count
 
 DX, H_COL, R_COL = 0.02, 0.5, 0.12
 

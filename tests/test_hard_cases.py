@@ -14,8 +14,8 @@ import pytest
 from conftest import REPO
 from sphdem.scene import overrides_from
 from sphdem import scene as scene_mod
-from sphdem.output import read_series, read_snapshots
-from sphdem.run import run_scene
+from sphdem.liquid.output import read_series, read_snapshots
+from sphdem.liquid.run import run_scene
 
 HARD = REPO / "studies" / "hard_cases"
 FULL = os.environ.get("SPHDEM_FULL") == "1"
@@ -70,7 +70,7 @@ from test_mixer_run import SCENE as MIXER_SCENE, TINY  # noqa: E402
 
 
 def mixer_run(tmp_path, name, *sets, dem="yade"):
-    from sphdem.mixer.experiment import run_mixer
+    from sphdem.mixer_experiment import run_mixer
     out = tmp_path / f"{name}.h5"
     rc = run_mixer(MIXER_SCENE, out, overrides_from(TINY + list(sets)), timeout_s=900, plots=False, dem=dem)
     return rc, out
@@ -113,7 +113,7 @@ def test_mixer_with_a_stiff_and_a_soft_dem_contact(tmp_path, rule, limit, dem):
     # The bed is the default contact's (mixer.refill = never): settling it with k_n = 7e7 would take 3e5 steps.
     bed = tmp_path / "bed.packing.npz"
     from sphdem.scene import overrides_from
-    from sphdem.mixer.experiment import prepare_packing
+    from sphdem.mixer_experiment import prepare_packing
     prepare_packing(MIXER_SCENE, overrides_from(TINY), bed, dem=dem)
     sets = [f"mixer.packing_file=\"{bed}\"", "mixer.refill=\"never\""]
     sets += ["mixer.start_time=0.0", "mixer.ramp_time=0.01"]  # blades at full speed from 0.01 s

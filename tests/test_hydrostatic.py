@@ -3,7 +3,7 @@ import numpy as np
 
 from sphdem import verification
 from sphdem.analysis.analytic import hydrostatic_pressure
-from sphdem.build import make_simulation
+from sphdem.liquid.build import make_simulation
 
 
 def test_hydrostatic_pressure_profile(tmp_path):

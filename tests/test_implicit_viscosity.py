@@ -16,8 +16,8 @@ import pytest
 
 from sphdem import _core, verification
 from sphdem.analysis.analytic import poiseuille_startup
-from sphdem.output import read_snapshots
-from sphdem.run import run_scene
+from sphdem.liquid.output import read_snapshots
+from sphdem.liquid.run import run_scene
 from test_coupling_physics import attach, periodic_block, simulation
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.build import make_simulation
+from sphdem.liquid.build import make_simulation
 
 
 @pytest.mark.parametrize("h", [0.01, 0.37, 2.0])

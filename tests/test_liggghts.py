@@ -14,9 +14,9 @@ from conftest import REPO
 from sphdem.scene import overrides_from
 from sphdem import verification
 from sphdem.analysis import settling
-from sphdem.coupled_run import run_coupled_scene
+from sphdem.yade.coupled_run import run_coupled_scene
 from sphdem.liggghts.run import environment, run_coupled
-from sphdem.mixer.experiment import run_mixer
+from sphdem.mixer_experiment import run_mixer
 
 SETTLING = REPO / "studies" / "settling_sphere" / "scene.json"
 MIXER = REPO / "studies" / "mixer" / "scene.json"
@@ -69,7 +69,7 @@ def test_liggghts_contact_is_the_linear_spring_dashpot(tmp_path):
     # it at e = exp(-pi zeta / sqrt(1 - zeta^2)), zeta = c_n / (2 sqrt(k_n m)), with the sphere's own mass on a
     # wall. 2 %: dt = t_c / 10 resolves the contact with 10 steps (measured 0.8 % off).
     from sphdem import scene as scene_mod
-    from sphdem.mixer.scene_section import expand
+    from sphdem.scene.mixer_section import expand
     scene = scene_mod.validate(expand(json.loads(MIXER.read_text())))
     c, dt = scene["dem"]["contact"], scene["dem"]["dt"]
     probe = tmp_path / "probe.py"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sphdem.scene import overrides_from
-from sphdem.mixer.experiment import run_mixer
+from sphdem.mixer_experiment import run_mixer
 from conftest import REPO
 
 SCENE = REPO / "studies" / "mixer" / "scene.json"
@@ -69,7 +69,7 @@ def test_plots_are_written(tiny_run):
 
 
 def test_packing_is_reused_when_only_the_liquid_changes(tiny_run, capsys):
-    from sphdem.mixer.experiment import prepare_packing
+    from sphdem.mixer_experiment import prepare_packing
     from sphdem.scene import overrides_from
     packing = tiny_run.with_suffix(".packing.npz")
     before = packing.stat().st_mtime
@@ -79,7 +79,7 @@ def test_packing_is_reused_when_only_the_liquid_changes(tiny_run, capsys):
 
 
 def test_paraview_opens_the_mixer_frames(tiny_run):
-    # The mixer's views (sphdem.xdmf): per frame, the solids with radius, species and velocity, and the
+    # The mixer's views (sphdem.liquid.xdmf): per frame, the solids with radius, species and velocity, and the
     # liquid with its velocity, read by ParaView's own reader. Sums against the HDF5 frame (float32 data,
     # summed in double on both sides) catch a view that reads the wrong frame or dataset.
     from paraview_probe import probe

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.mixer.contact import (CONTACT_SCHEMA, check_contact, contact_time, damping_from_restitution, resolve_contact,
+from sphdem.scene.mixer_contact import (CONTACT_SCHEMA, check_contact, contact_time, damping_from_restitution, resolve_contact,
                                   stepped_impact)
 from sphdem.mixer.filling import fill_positions
 from sphdem.mixer.fluid_side import blade_walls
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.rotation_schedule import BladeSchedule
-from sphdem.mixer.scene_section import mixer_defaults
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.rotation_schedule import BladeSchedule
+from sphdem.scene.mixer_section import mixer_defaults
 
 REPO = Path(__file__).resolve().parents[1]
 MIXER = REPO / "studies" / "mixer"
@@ -78,7 +78,7 @@ def test_moving_wall_velocity_is_the_rigid_rotation():
 
 def test_set_wall_refuses_a_changed_shape_and_non_orthonormal_axes():
     scene = scene_mod.load(MIXER / "scene.json")
-    from sphdem.build import make_simulation
+    from sphdem.liquid.build import make_simulation
     sim, _ = make_simulation(scene, blade_walls(scene))
     first = len(scene["walls"])
     w = blade_walls(scene)[0]
@@ -146,7 +146,7 @@ def test_mixer_scene_derives_walls_liquid_and_refuses_derived_keys():
     raw = json.loads((MIXER / "scene.json").read_text())
     raw["walls"] = [{"plane": {"point": [0, 0, 0], "normal": [0, 0, 1]}}]
     with pytest.raises(scene_mod.SceneError, match="'walls' is derived"):
-        scene_mod.validate(__import__("sphdem.mixer.scene_section", fromlist=["expand"]).expand(raw))
+        scene_mod.validate(__import__("sphdem.scene.mixer_section", fromlist=["expand"]).expand(raw))
     with pytest.raises(scene_mod.SceneError, match="blade_rake_angle_deg"):
         scene_mod.load(MIXER / "scene.json", {"mixer.blade_rake_angle_deg": 180})
     with pytest.raises(scene_mod.SceneError, match="blade tip"):

@@ -3,8 +3,8 @@ import h5py
 import numpy as np
 
 from conftest import load_scene
-from sphdem.output import read_series
-from sphdem.run import run_scene
+from sphdem.liquid.output import read_series
+from sphdem.liquid.run import run_scene
 
 
 def test_hdf5_layout(tmp_path):

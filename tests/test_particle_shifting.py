@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sphdem import scene as scene_mod, verification
-from sphdem.build import make_simulation
+from sphdem.liquid.build import make_simulation
 
 DX = 0.01
 
@@ -106,7 +106,7 @@ def test_the_liquid_beside_a_sphere_sees_the_sphere_in_its_concentration():
     """The coupling adds each sphere's share (grad B, 3 B) to the sums: without it the liquid around a
     sphere would see a hole and be shifted into the ball. Sphere of R = 1.5 dx in a periodic lattice
     with the displaced liquid removed (the fill's cell fractions); the liquid within 2h of its surface."""
-    from sphdem.coupling_setup import make_coupling
+    from sphdem.coupling.setup import make_coupling
     side, radius = 12 * DX, 1.5 * DX
     centre = [side / 2, side / 2, side / 2]
     raw = {"name": "sphere_in_lattice",

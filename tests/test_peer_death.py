@@ -13,7 +13,7 @@ import h5py
 import pytest
 
 from conftest import REPO
-from sphdem.yade.launcher import _descendants
+from sphdem.coupling.jobs import _descendants
 
 needs_yade = pytest.mark.skipif(shutil.which("yade") is None or shutil.which("mpirun") is None,
                                 reason="needs yade and mpirun")

@@ -1,4 +1,4 @@
-"""Checkpoint and restart (sphdem/checkpoint.py): a run interrupted after a checkpoint and restarted
+"""Checkpoint and restart (sphdem/liquid/checkpoint.py): a run interrupted after a checkpoint and restarted
 continues to the same result as an uninterrupted one (bit for bit with one thread; within the
 run-to-run round-off of multi-threaded runs), and its HDF5 file holds the same series and snapshots."""
 import os
@@ -13,8 +13,8 @@ import pytest
 from conftest import REPO, load_scene
 from sphdem.scene import overrides_from
 from sphdem import _core
-from sphdem.output import read_series, read_snapshots
-from sphdem.run import run_scene
+from sphdem.liquid.output import read_series, read_snapshots
+from sphdem.liquid.run import run_scene
 
 
 def scene(**extra):
@@ -84,7 +84,7 @@ def test_a_killed_run_restarts_from_the_command_line(tmp_path):
 
 
 # --------------------------------------------------------------------------------------------------
-# Coupled runs through YADE (sphdem/coupled_checkpoint.py): YADE's O.save and the liquid's checkpoint at
+# Coupled runs through YADE (sphdem/coupling/checkpoint.py): YADE's O.save and the liquid's checkpoint at
 # the same DEM step. One thread on each side (YADE -j1, OMP_NUM_THREADS=1), so "the same result" is
 # bit for bit. The mixer is chaotic: a difference of one ulp anywhere grows to millimetres within 0.05 s
 # (measured: 1e-16 m/s after 10 steps, 1e-5 m after 1,000 without the writing run's reload), so an
@@ -120,9 +120,9 @@ def test_coupled_mixer_killed_and_restarted_matches_the_uninterrupted_run(tmp_pa
     """The whole coupled job (mpirun, YADE, the fluid program) is killed once a checkpoint pair exists;
     `sphdem mixer --restart` continues it, and every frame, series row and snapshot equals those of the
     run that was never interrupted."""
-    from sphdem import coupled_checkpoint
-    from sphdem.yade.launcher import kill_job
-    from sphdem.mixer.experiment import run_mixer
+    from sphdem.coupling import checkpoint as coupled_checkpoint
+    from sphdem.coupling.jobs import kill_job
+    from sphdem.mixer_experiment import run_mixer
     bed = ["mixer.packing_file=" + str(tmp_path / "bed.npz")]  # one bed for both runs
     whole = tmp_path / "whole.h5"
     assert run_mixer(MIXER_SCENE, whole, overrides_from(TINY_MIXER + bed), timeout_s=600, plots=False) == 0
@@ -149,8 +149,8 @@ def test_coupled_settling_sphere_restarts_across_the_release(tmp_path, one_threa
     """yade_scripts/coupled_scene.py: the sphere is held until t = 1 s; a restart from the checkpoint at
     t = 0.6 s (before the release) and one from t = 1.2 s both reproduce the uninterrupted run."""
     import shutil
-    from sphdem import coupled_checkpoint
-    from sphdem.coupled_run import run_coupled_scene
+    from sphdem.coupling import checkpoint as coupled_checkpoint
+    from sphdem.yade.coupled_run import run_coupled_scene
     scene = REPO / "studies" / "settling_sphere" / "scene.json"
     sets = {"time.end": 1.6, "output.checkpoint_interval": 0.6, "output.series_interval": 0.01}
     whole = tmp_path / "whole.h5"
@@ -168,7 +168,7 @@ def test_coupled_settling_sphere_restarts_across_the_release(tmp_path, one_threa
 
 
 def test_coupled_restart_refusals(tmp_path):
-    from sphdem.coupled_run import run_coupled_scene
+    from sphdem.yade.coupled_run import run_coupled_scene
     from sphdem.scene import SceneError
     scene = REPO / "studies" / "settling_sphere" / "scene.json"
     with pytest.raises(_core.ParameterError, match="no coupled checkpoint"):
@@ -185,7 +185,8 @@ def test_a_study_resumes_an_interrupted_case_from_its_checkpoint(tmp_path, monke
     """sphdem study: a case whose file says 'running' and which left a checkpoint pair is continued with
     --restart (its log appended to); one without a pair starts over; a completed one is kept."""
     import subprocess as sp
-    from sphdem import coupled_checkpoint, study
+    from sphdem import study
+    from sphdem.coupling import checkpoint as coupled_checkpoint
     calls = []
     monkeypatch.setattr(study.subprocess, "run", lambda args, **kw: calls.append(args) or sp.CompletedProcess(args, 0))
     case = {"case": "c1", "sets": {"liquid.kinematic_viscosity": 0.2}}

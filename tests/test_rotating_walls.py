@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from conftest import load_scene
-from sphdem.build import make_simulation
-from sphdem.rotation_schedule import BladeSchedule
-from sphdem.output import read_snapshots
-from sphdem.run import run_scene
+from sphdem.liquid.build import make_simulation
+from sphdem.scene.rotation_schedule import BladeSchedule
+from sphdem.liquid.output import read_snapshots
+from sphdem.liquid.run import run_scene
 from sphdem.scene import SceneError
-from sphdem.wall_motion import RotatingWalls
+from sphdem.liquid.wall_motion import RotatingWalls
 
 
 def test_the_engines_wall_follows_the_schedule():
@@ -78,7 +78,7 @@ def test_the_mixers_blades_are_rotating_walls_on_the_blade_schedule():
     # The mixer's blades are one use of the same mechanism: turned from their start pose about the
     # vessel axis, they stand where the blade geometry puts them at the schedule's angle (to round-off).
     from sphdem.mixer.fluid_side import blade_walls
-    from sphdem.mixer.geometry import MixerGeometry
+    from sphdem.scene.mixer_geometry import MixerGeometry
     scene = load_scene("mixer")
     geo, schedule = MixerGeometry.from_scene(scene["mixer"]), BladeSchedule.from_scene(scene["mixer"])
     rotor = RotatingWalls.about_axis(list(enumerate(blade_walls(scene))), geo.axis_point, [0, 0, 1], schedule,

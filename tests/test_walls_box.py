@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from sphdem import _core, scene as scene_mod
-from sphdem.build import box_outside_distance, make_config, make_particles, signed_distances, wall_primitive
-from sphdem.run import run_scene
+from sphdem.liquid.build import box_outside_distance, make_config, make_particles, signed_distances, wall_primitive
+from sphdem.liquid.run import run_scene
 
 LO, HI = [-1.0, -2.0, -3.0], [1.0, 2.0, 3.0]  # half extents 1, 2, 3 about the origin
 # (point, exact signed distance): outside a face, an edge and a corner; inside near a face and at the centre.

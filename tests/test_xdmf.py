@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from paraview_probe import probe
-from sphdem.run import run_scene
+from sphdem.liquid.run import run_scene
 from conftest import REPO
 
 

@@ -7,7 +7,6 @@ directory under the system temp dir (-j1, nice).
 Needs yade and mpirun on PATH (skipped otherwise).
 """
 import hashlib
-import importlib.util
 import json
 import os
 import re
@@ -19,16 +18,12 @@ from pathlib import Path
 
 import pytest
 
+from sphdem.yade import launcher
+
 REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "yade_scripts" / "protocol_check.py"
 PEER_NAME = "yade_constant_force_peer"
 
-# launcher.py by path: `import sphdem.yade.launcher` would also import the sphdem package and
-# its compiled SPH engine, which these tests do not need.
-_spec = importlib.util.spec_from_file_location(
-    "sphdem_yade_launcher", REPO / "sph_module" / "python" / "sphdem" / "yade" / "launcher.py")
-launcher = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(launcher)
 
 G, DT, DENSITY = 9.81, 1e-4, 2500.0
 

@@ -11,10 +11,11 @@ import sys
 
 import numpy as np
 
-from sphdem import coupled_checkpoint, scene as scene_mod
+from sphdem import scene as scene_mod
+from sphdem.coupling import checkpoint as coupled_checkpoint
 from sphdem.scene import overrides_from
-from sphdem.preflight import require_dem_dt
-from sphdem.solids import sphere_list
+from sphdem.liquid.preflight import require_dem_dt
+from sphdem.scene.solids import sphere_list
 from sphdem.yade import attach, dem_checkpoint
 
 from yade import O, utils
@@ -37,7 +38,7 @@ except Exception as err:  # the fluid side validates the same scene; stop both w
 
 solid = scene["solids"]
 out = os.environ.get("SPHDEM_FLUID_OUT")  # the result file; checkpoints sit next to it
-restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupled_checkpoint.py)
+restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupling/checkpoint.py)
 if restart:
     ids = dem_checkpoint.load(restart)["ids"]
     print(f"[yade] restarted from {restart} at t = {O.time:.6g} s, iteration {O.iter}", file=sys.stderr, flush=True)
@@ -65,11 +66,11 @@ if held and not restart:  # a loaded scene keeps its blocked DOFs
     for i in ids:
         O.bodies[i].state.blockedDOFs = "xyzXYZ"
 # Only spheres within reach of the liquid are exchanged, when the scene asks for it; the fluid side
-# writes where the liquid is (sphdem/reach.py) and the list is changed on exchange steps only.
+# writes where the liquid is (sphdem/coupling/reach.py) and the list is changed on exchange steps only.
 reach_steps = scene["coupling"]["reach_update_steps"]
 reach_file = None
 if reach_steps:
-    from sphdem.reach import spheres_in_reach
+    from sphdem.coupling.reach import spheres_in_reach
     reach_file = out + ".reach.npz" if out else None
 ids_array = np.array(ids)
 while O.iter < steps:

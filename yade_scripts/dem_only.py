@@ -7,7 +7,7 @@ import time
 
 from sphdem import scene as scene_mod
 from sphdem.scene import overrides_from
-from sphdem.solids import sphere_list
+from sphdem.scene.solids import sphere_list
 
 from yade import O, utils
 from yade.wrapper import (ForceResetter, FrictMat, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,

@@ -14,7 +14,7 @@ from sphdem import scene as scene_mod
 from sphdem.scene import overrides_from
 from sphdem.mixer import yade_build
 from sphdem.mixer.filling import bed_at_rest, fill_positions
-from sphdem.mixer.geometry import MixerGeometry
+from sphdem.scene.mixer_geometry import MixerGeometry
 
 from yade import O
 

@@ -9,12 +9,13 @@ import os
 import sys
 import time
 
-from sphdem import coupled_checkpoint, scene as scene_mod
+from sphdem import scene as scene_mod
+from sphdem.coupling import checkpoint as coupled_checkpoint
 from sphdem.scene import overrides_from
 from sphdem.mixer import yade_build
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.rotation_schedule import BladeSchedule
-from sphdem.mixer.scene_section import read_packing
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.rotation_schedule import BladeSchedule
+from sphdem.scene.mixer_section import read_packing
 from sphdem.yade import attach, dem_checkpoint
 
 from yade import O
@@ -35,7 +36,7 @@ except Exception as err:
 geo = MixerGeometry.from_scene(m)
 schedule = BladeSchedule.from_scene(m)
 out = os.environ.get("SPHDEM_FLUID_OUT")  # the result file; checkpoints and statistics sit next to it
-restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupled_checkpoint.py)
+restart = os.environ.get("SPHDEM_RESTART_DEM")  # a save of this scene (sphdem/coupling/checkpoint.py)
 if restart:
     state = dem_checkpoint.load(restart)
     ids, blades, max_overlap, wall_before = state["ids"], state["blades"], state["max_overlap"], state["wall"]

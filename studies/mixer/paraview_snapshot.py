@@ -5,7 +5,7 @@ own radius coloured by species, the liquid particles as small blue points, seen 
 
 (`xvfb-run` gives Debian's ParaView a display to render into on a machine without one; Debian package
 `xvfb`.) It reads the views RESULT.mixer_solids.xdmf and RESULT.mixer_liquid.xdmf that every mixer run
-writes beside RESULT.h5 (sphdem.xdmf). T [s] defaults to the last frame.
+writes beside RESULT.h5 (sphdem.liquid.xdmf). T [s] defaults to the last frame.
 """
 import argparse
 import os

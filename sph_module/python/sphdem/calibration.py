@@ -33,8 +33,8 @@ from pathlib import Path
 from sphdem import scene as scene_mod
 from sphdem.analysis import settling
 from sphdem.scene import overrides_from
-from sphdem.coupled_run import run_coupled_scene
-from sphdem.solids import CALIBRATION_FILE, UNCALIBRATED
+from sphdem.yade.coupled_run import run_coupled_scene
+from sphdem.scene.solids import CALIBRATION_FILE, UNCALIBRATED
 
 PAPER_VALUES = UNCALIBRATED["paper"]
 

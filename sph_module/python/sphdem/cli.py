@@ -10,7 +10,7 @@ from pathlib import Path
 from sphdem import _core, scene as scene_mod
 from sphdem.dem_backends import BACKENDS
 from sphdem.scene import overrides_from
-from sphdem.run import run_scene
+from sphdem.liquid.run import run_scene
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_SCENE = REPO / "studies" / "dam_break" / "scene.json"
@@ -114,8 +114,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "keys":
             if args.mixer:
-                from sphdem.mixer.contact import CONTACT_SCHEMA
-                from sphdem.mixer.scene_section import MIXER_SCHEMA
+                from sphdem.scene.mixer_contact import CONTACT_SCHEMA
+                from sphdem.scene.mixer_section import MIXER_SCHEMA
                 print_keys(MIXER_SCHEMA, "mixer.")
                 print_keys(CONTACT_SCHEMA, "dem.contact.")
             else:
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
             from sphdem.yade.user_script import run_user_script
             return run_user_script(args.script, args.scene, args.out, args.threads, args.timeout)
         if args.command == "xdmf":
-            from sphdem.xdmf import write_xdmf
+            from sphdem.liquid.xdmf import write_xdmf
             for path in args.results:
                 if not path.is_file():
                     print(f"sphdem: error: results: no such file {path}", file=sys.stderr)
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
                     print(view)
             return 0
         if args.command == "check":
-            from sphdem.preflight import preflight
+            from sphdem.liquid.preflight import preflight
             scene = scene_mod.load(args.scene)
             summary = preflight(scene)  # every check a run makes before its first step
             print(json.dumps(scene, indent=2))
@@ -152,7 +152,7 @@ def main(argv=None) -> int:
             return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout, args.dem,
                              args.cases.split(",") if args.cases else None, args.until)
         if args.command == "mixer":
-            from sphdem.mixer.experiment import run_mixer
+            from sphdem.mixer_experiment import run_mixer
             try:
                 return run_mixer(args.scene, args.out, overrides_from(args.set), args.timeout, not args.no_plots,
                                  dem=args.dem, ranks=args.ranks, restart=args.restart)

@@ -37,7 +37,7 @@ class DemBackend:
 
 
 def _yade_run(scene: Path, out: Path, overrides: dict, ranks: int, timeout_s: float | None, restart: bool) -> int:
-    from sphdem.coupled_run import run_coupled_scene
+    from sphdem.yade.coupled_run import run_coupled_scene
     return run_coupled_scene(scene, out, overrides, timeout_s, restart=restart)
 
 

@@ -25,7 +25,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from sphdem import coupled_checkpoint, scene as scene_mod
+from sphdem import scene as scene_mod
+from sphdem.coupling import checkpoint as coupled_checkpoint
 from sphdem.dem_backends import backend
 from sphdem.scene import overrides_from
 
@@ -169,7 +170,7 @@ def run_case(case: dict, scene_path: Path, out_dir: Path, sets: dict, timeout: f
 def run_study(study_dir: Path, size: str = "reduced", jobs: int | None = None, extra_sets: dict | None = None,
               timeout: float | None = None, dem: str = "yade", only: list[str] | None = None,
               until: float | None = None) -> int:
-    from sphdem.mixer.experiment import fill_key, prepare_packing
+    from sphdem.mixer_experiment import fill_key, prepare_packing
     study_dir = Path(study_dir).resolve()
     spec = json.loads((study_dir / "study.json").read_text())
     cases = select_cases(read_cases(study_dir / "cases.csv"), only)

@@ -16,8 +16,8 @@ from sphdem import scene as scene_mod
 from sphdem.analysis import dam_break
 from sphdem.analysis.analytic import couette_startup, hydrostatic_pressure, poiseuille_startup
 from sphdem.analysis.probes import interpolate
-from sphdem.output import read_snapshots
-from sphdem.run import run_scene
+from sphdem.liquid.output import read_snapshots
+from sphdem.liquid.run import run_scene
 
 STUDIES = Path(__file__).resolve().parents[3] / "studies"
 
@@ -198,7 +198,7 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
            plot: bool = True, timeout_s: float | None = None, control: str | Path | None = None,
            dem: str = "yade", **fit_args) -> dict:
     """U-tube through a porous block (paper sec 3.2): runs studies/u_tube/<scene_file> coupled with YADE
-    (sphdem.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
+    (sphdem.yade.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
     (rate, R^2, window, K, permeability k, C of eq 29, or the envelope fit when the tube oscillates)
     with the wall time. `sets` are --set overrides ('coupling.darcy_constant=1e-2'). block=False is the
     control without the porous block: the solids are removed and the scene runs through `sphdem run`
@@ -251,7 +251,7 @@ def taylor_green(cells: int, t_end: float, overrides: dict | None = None, pertur
     disorder does. Returns the fitted decay rate's relative error and the energy error at t_end."""
     import time as _time
     from sphdem import _core
-    from sphdem.build import make_config, make_particles
+    from sphdem.liquid.build import make_config, make_particles
     L, U = 1.0, 1.0  # [m], [m/s]: the scene's box and speed scale
     dx = L / cells
     box = [L, L, 10 * dx]  # 10 layers: a periodic axis must hold three neighbour cells of 2h + skin

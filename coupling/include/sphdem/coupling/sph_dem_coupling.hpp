@@ -131,7 +131,7 @@ class SphDemCoupling : public ExternalTerm {
   // The DEM step [s] over which the DEM integrates the drag (0: no relaxation factor, the drag as is).
   void set_dem_time_step(double dt);
   // The DEM's other forces on each sphere this step [N], 3 per sphere, for the relaxation (CoupledLiquid
-  // hands the weight; sphdem/coupled_liquid.py says why not the contacts). nullptr: zero. Call after
+  // hands the weight; sphdem/coupling/coupled_liquid.py says why not the contacts). nullptr: zero. Call after
   // set_spheres().
   void set_sphere_other_forces(const double* force, std::size_t count);
   double dem_time_step() const { return dem_dt_; }

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.output import read_snapshots
+from sphdem.liquid.output import read_snapshots
 
 REFERENCE_DIR = Path(__file__).resolve().parents[4] / "studies" / "dam_break" / "reference"
 
@@ -91,7 +91,7 @@ def report(h5_path, scene: dict, out_png=None) -> dict:
 def run_and_report(scene_path, out_h5) -> int:
     """The README's main job for now: runs the dam break, writes HDF5, a front plot and a JSON summary."""
     from sphdem import scene as scene_mod
-    from sphdem.run import run_scene
+    from sphdem.liquid.run import run_scene
 
     scene = scene_mod.load(scene_path)
     result = run_scene(scene, out_h5)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from sphdem import scene as scene_mod
-from sphdem.coupled_liquid import CoupledLiquid
+from sphdem.coupling.coupled_liquid import CoupledLiquid
 
 
 def hasimoto_factor(solid_fraction: float) -> float:

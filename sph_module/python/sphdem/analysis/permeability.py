@@ -3,7 +3,7 @@
 Set-up. A fully periodic cube of liquid (no walls) holds spheres fixed (velocity 0) on a simple cubic
 ('sc', Phi = (4/3) pi R^3 / a^3) or body-centred cubic ('bcc', Phi = 2 (4/3) pi R^3 / a^3) lattice of
 constant a, chosen from the target solid fraction Phi. The liquid lattice points that the spheres displace
-are removed by the scene machinery (scene key solids.lattices with solids.fixed, sphdem/build.py
+are removed by the scene machinery (scene key solids.lattices with solids.fixed, sphdem/liquid/build.py
 `_outside_solids`), so the liquid fills the pore space only. The liquid is driven along x by a uniform body
 force g_x (scene gravity [g_x, 0, 0]); drag and viscosity use the implicit solve (scene key
 liquid.viscosity_solver = 'implicit'), so the strong drag of a dense bed does not hold the step below the
@@ -71,9 +71,9 @@ import time as wallclock
 import numpy as np
 
 from sphdem import _core, scene as scene_mod
-from sphdem.build import FLUID, make_config, make_particles
-from sphdem.coupling_setup import make_coupling
-from sphdem.solids import sphere_list
+from sphdem.liquid.build import FLUID, make_config, make_particles
+from sphdem.coupling.setup import make_coupling
+from sphdem.scene.solids import sphere_list
 
 SPHERES_PER_CELL = {"sc": 1, "bcc": 2}
 MAX_PHI = {"sc": math.pi / 6, "bcc": math.sqrt(3) * math.pi / 8}  # touching spheres

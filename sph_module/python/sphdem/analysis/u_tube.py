@@ -60,7 +60,7 @@ def geometry(scene: dict) -> dict:
         blo = np.min([lat["lo"] for lat in lattices], axis=0)
         bhi = np.max([lat["hi"] for lat in lattices], axis=0)
         volume = float(np.prod(bhi - blo))
-        from sphdem.solids import sphere_list
+        from sphdem.scene.solids import sphere_list
         _, radii = sphere_list(scene)
         geo.update(block_lo=blo.tolist(), block_hi=bhi.tolist(), block_length=float(bhi[0] - blo[0]),
                    solid_fraction=float((4.0 / 3.0) * math.pi * (radii ** 3).sum() / volume),

@@ -21,7 +21,7 @@ from sphdem import scene as scene_mod
 from sphdem.liggghts import instance, script
 from sphdem.liggghts.liquid import largest_overlap
 from sphdem.mixer.filling import bed_at_rest, fill_positions
-from sphdem.mixer.geometry import MixerGeometry
+from sphdem.scene.mixer_geometry import MixerGeometry
 
 
 def log(msg: str) -> None:

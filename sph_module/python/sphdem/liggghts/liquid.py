@@ -1,5 +1,5 @@
 """The liquid behind `fix ID group sphdem/coupling scene FILE out FILE`: built on MPI rank 0 when the fix
-is created, stepped by the fix every DEM step (sphdem.coupled_liquid), closed by the front end.
+is created, stepped by the fix every DEM step (sphdem.coupling.coupled_liquid), closed by the front end.
 
 The spheres arrive in ascending atom-ID order: for a mixer scene the IDs are the packing's order, so
 the species of /mixer/solid_species line up."""
@@ -10,10 +10,10 @@ import time
 import numpy as np
 
 from sphdem import scene as scene_mod
-from sphdem.coupled_liquid import CoupledLiquid, log
+from sphdem.coupling.coupled_liquid import CoupledLiquid, log
 from sphdem.scene_drivers import scene_drivers
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.rotation_schedule import BladeSchedule
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.rotation_schedule import BladeSchedule
 
 OVERLAP_SAMPLE_INTERVAL = 0.05  # [s] of simulated time between overlap samples (mixer scenes), at most
 

@@ -16,10 +16,10 @@ import numpy as np
 from sphdem import scene as scene_mod
 from sphdem.liggghts import script
 from sphdem.liggghts.liquid import refuse_checkpoints
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.preflight import preflight
-from sphdem.solids import sphere_list
-from sphdem.yade.launcher import coupled_env, run_job
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.liquid.preflight import preflight
+from sphdem.scene.solids import sphere_list
+from sphdem.coupling.jobs import coupled_env, run_job
 
 REPO = Path(__file__).resolve().parents[4]
 
@@ -108,7 +108,7 @@ def blade_dump_pattern(out: Path) -> str:
 def blade_angle_error(stl: Path, scene: dict, t: float) -> float:
     """Largest distance of a dumped blade vertex from the schedule's blades at time t, over the tip radius
     [rad] (the dump carries 6 significant digits: a few 1e-6 rad at the mixers' sizes)."""
-    from sphdem.rotation_schedule import BladeSchedule
+    from sphdem.scene.rotation_schedule import BladeSchedule
     geo = MixerGeometry.from_scene(scene["mixer"])
     expected = geo.blade_corners(BladeSchedule.from_scene(scene["mixer"]).angle(t)).reshape(-1, 3)
     dumped = np.array([[float(v) for v in line.split()[1:4]] for line in stl.read_text().splitlines()

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.mixer.geometry import MixerGeometry
+from sphdem.scene.mixer_geometry import MixerGeometry
 from sphdem.scene import SceneError
 
 # Atom types: 1 and 2 are the mixer's two species (one type elsewhere); walls use type 1's material.
@@ -105,7 +105,7 @@ def blade_stl(geo: MixerGeometry, theta: float) -> str:
 
 
 def omega_expression(m: dict, dt: float) -> str:
-    """omega(t) [rad/s] of sphdem.rotation_schedule.BladeSchedule as a LIGGGHTS equal-style formula, taken
+    """omega(t) [rad/s] of sphdem.scene.rotation_schedule.BladeSchedule as a LIGGGHTS equal-style formula, taken
     at the middle of the step, as the YADE scene does, so the angle turned is the schedule's integral.
     move/mesh evaluates it with `time` already at the end of the step, so the middle is time - dt/2
     (measured: with time + dt/2 the blades led the schedule by omega dt = 4.7e-4 rad; with time - dt/2

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.scene_values import SceneError
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.values import SceneError
 
 
 def bed_at_rest(t: float, speeds: np.ndarray, m: dict) -> bool:

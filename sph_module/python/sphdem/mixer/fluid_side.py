@@ -23,12 +23,12 @@ import numpy as np
 
 from sphdem import _core
 from sphdem.analysis.mixing import local_average_index
-from sphdem.coupled_drivers import Driver
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.rotation_schedule import BladeSchedule
-from sphdem.mixer.scene_section import read_packing
-from sphdem.output import append_row
-from sphdem.wall_motion import RotatingWalls
+from sphdem.coupling.drivers import Driver
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.rotation_schedule import BladeSchedule
+from sphdem.scene.mixer_section import read_packing
+from sphdem.liquid.output import append_row
+from sphdem.liquid.wall_motion import RotatingWalls
 
 
 COUPLING_STATS = ("sphere_solid_fraction", "drag_ratio", "lambda_equivalent", "liquid_solid_fraction")
@@ -53,7 +53,7 @@ def blade_walls(scene: dict) -> list:
 
 
 class MixerFluidSide(Driver):
-    """The mixer as a driver of the coupled liquid (sphdem/coupled_drivers.py): its blades are extra walls
+    """The mixer as a driver of the coupled liquid (sphdem/coupling/drivers.py): its blades are extra walls
     turned on the blade schedule, and it records the /mixer frames at mixer.record_interval."""
 
     def __init__(self, scene: dict):
@@ -110,7 +110,7 @@ class MixerFluidSide(Driver):
 
     def move(self, sim, t: float) -> None:
         """Blade walls at time t [s]: pose at schedule.angle(t), rigid velocity omega(t) about the axis
-        (rotating walls, sphdem.wall_motion, as any scene's turning box)."""
+        (rotating walls, sphdem.liquid.wall_motion, as any scene's turning box)."""
         self.rotor.place(sim, t)
 
     def rows(self) -> dict:

@@ -1,5 +1,5 @@
 """YADE's half of a coupled checkpoint (import inside YADE's Python): O.save of the scene at a DEM step,
-and O.load of it on restart. Pairs with the liquid's checkpoint of the same step (sphdem/coupled_checkpoint.py).
+and O.load of it on restart. Pairs with the liquid's checkpoint of the same step (sphdem/coupling/checkpoint.py).
 
 The FoamCoupling engine is left out of the save: its body list and MPI state are not attributes YADE
 serialises, so a loaded copy would not exchange. attach.couple() makes a fresh one after the load; it
@@ -10,12 +10,12 @@ Binary saves (.yade) keep every double exactly, but a loaded scene is not the sc
 collider sorts afresh and interactions come back in another order, so contact forces are summed in
 another order. In the mixer that round-off (1e-16 m/s after 10 steps) grows to 1e-5 m in 1,000 steps.
 So the run that writes a checkpoint continues from its own save, as a restarted run does (the liquid
-side rebuilds its lists for the same reason, sphdem/checkpoint.py): both then go on bit for bit.
+side rebuilds its lists for the same reason, sphdem/liquid/checkpoint.py): both then go on bit for bit.
 """
 import json
 import os
 
-from sphdem import coupled_checkpoint
+from sphdem.coupling import checkpoint as coupled_checkpoint
 
 EXTENSION = ".yade"  # YADE's binary format; .xml would round doubles to text
 

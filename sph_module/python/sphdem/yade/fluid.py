@@ -17,12 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem import _core, coupled_checkpoint, scene as scene_mod
+from sphdem import _core, scene as scene_mod
+from sphdem.coupling import checkpoint as coupled_checkpoint
 from sphdem.scene import overrides_from
-from sphdem.coupled_liquid import CoupledLiquid, log
+from sphdem.coupling.coupled_liquid import CoupledLiquid, log
 from sphdem.scene_drivers import scene_drivers
-from sphdem.reach import cell_width, write_occupancy
-from sphdem.solids import sphere_list
+from sphdem.coupling.reach import cell_width, write_occupancy
+from sphdem.scene.solids import sphere_list
 from sphdem.yade._yade_peer import FoamCouplingPeer
 
 
@@ -96,7 +97,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--silence-timeout", type=float, default=60.0,
                     help="longest wait for YADE between exchanges [s] before stopping with an error")
-    ap.add_argument("--restart", default=None, help="liquid checkpoint to continue from (sphdem/coupled_checkpoint.py)")
+    ap.add_argument("--restart", default=None, help="liquid checkpoint to continue from (sphdem/coupling/checkpoint.py)")
     args = ap.parse_args(argv)
     scene = scene_mod.load(args.scene, overrides_from(args.set))
     return run(scene, args.out, args.silence_timeout, args.restart)

@@ -22,9 +22,10 @@ import sys
 from pathlib import Path
 
 from sphdem import scene as scene_mod
-from sphdem.job_report import run_coupled_job
-from sphdem.preflight import has_solids
-from sphdem.yade.launcher import build_command, coupled_env
+from sphdem.coupling.job_report import run_coupled_job
+from sphdem.liquid.preflight import has_solids
+from sphdem.coupling.jobs import coupled_env
+from sphdem.yade.launcher import build_command
 
 
 
@@ -48,8 +49,8 @@ def run_user_script(script: Path, scene_path: Path | None, out: Path | None, thr
     if has_solids(scene):
         raise scene_mod.SceneError("solids.spheres / solids.lattices / solids.packing_file must be empty for "
                                    "`sphdem yade`: the YADE script makes the solids")
-    from sphdem.build import make_simulation
-    make_simulation(scene)  # the liquid's own checks (sphdem.preflight), before MPI starts
+    from sphdem.liquid.build import make_simulation
+    make_simulation(scene)  # the liquid's own checks (sphdem.liquid.preflight), before MPI starts
     out = Path(out).resolve() if out else Path.cwd() / "out" / f"{script.stem}.h5"
     out.parent.mkdir(parents=True, exist_ok=True)
     fluid = [sys.executable, "-m", "sphdem.yade.fluid", str(scene_path), "--out", str(out),

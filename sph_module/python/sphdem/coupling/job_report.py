@@ -1,7 +1,7 @@
 """What to tell a user when a coupled job ends badly: which program died (from mpirun's own report), and
 where the results end. A result file the liquid side could not close (it was killed, or mpirun killed it
 when its peer died) is closed here with status 'interrupted' and a message saying what happened, so
-every reader (sphdem.output, the plots, ParaView) sees a finished file, not one still 'running'."""
+every reader (sphdem.liquid.output, the plots, ParaView) sees a finished file, not one still 'running'."""
 from __future__ import annotations
 
 import json
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import h5py
 
-from sphdem.yade.launcher import run_job_keeping_tail
+from sphdem.coupling.jobs import run_job_keeping_tail
 
 # Open MPI 4.1: "mpirun noticed that process rank 0 with PID 123 on node x exited on signal 9 (Killed)."
 # and, for a non-zero exit: "... process rank 1 with PID 123 on node x exited with status 3" or the
@@ -78,7 +78,7 @@ def report_failed_job(exit_code: int, output: str, result: Path, dem: str = "YAD
     except OSError as err:
         return f"{death}; the result file {result} cannot be read ({err}): its data is lost"
     if status == "interrupted":
-        from sphdem.xdmf import write_xdmf
+        from sphdem.liquid.xdmf import write_xdmf
         write_xdmf(result)  # what a finished run has beside it
     return f"{death}; the results in {result} end there: {where} (status '{status}')"
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from sphdem.scene import SceneError
 
-CALIBRATION_FILE = Path(__file__).resolve().parents[3] / "studies" / "calibration" / "coupling.json"
+CALIBRATION_FILE = Path(__file__).resolve().parents[4] / "studies" / "calibration" / "coupling.json"
 # Used when no calibration has been run yet for a drag law: the paper's values (section 3) for its own law;
 # for the default law, the Stokes and Kozeny-Carman terms as they stand (no correction).
 UNCALIBRATED = {

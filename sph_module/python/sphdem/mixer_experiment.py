@@ -20,7 +20,7 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.dem_backends import backend
-from sphdem.mixer.scene_section import expand
+from sphdem.scene.mixer_section import expand
 
 # Keys that change the settled bed; anything else (liquid, schedule, time) reuses it.
 FILL_KEYS = ("vessel_diameter", "vessel_height", "axis_center", "floor_z", "vessel_segments", "blade_count",

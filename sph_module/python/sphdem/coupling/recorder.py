@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sphdem.output import ResultFile, append_row
+from sphdem.liquid.output import ResultFile, append_row
 
 
 class CoupledRecorder:

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from sphdem.rotation_schedule import BladeSchedule
+from sphdem.scene.rotation_schedule import BladeSchedule
 
 
 def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -29,7 +29,7 @@ class RotatingWalls:
         self.walls = []
         if scene is None:
             return
-        from sphdem.build import wall_primitive  # the engine's module, loaded only where walls move
+        from sphdem.liquid.build import wall_primitive  # the engine's module, loaded only where walls move
         for index, wall in enumerate(scene["walls"]):
             if "rotation" in wall:
                 r = wall["rotation"]

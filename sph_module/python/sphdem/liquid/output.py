@@ -10,7 +10,7 @@
 /snapshots/NNNNNN       liquid particles at one time: attrs time, step; datasets id, position, velocity,
                         density, pressure
 /last_good              present only after an instability: the state restored before the failing step
-ParaView views (XDMF text pointing into this file) are written beside it when the run ends: sphdem.xdmf.
+ParaView views (XDMF text pointing into this file) are written beside it when the run ends: sphdem.liquid.xdmf.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 import sphdem
-from sphdem.xdmf import write_xdmf
+from sphdem.liquid.xdmf import write_xdmf
 
 # A run killed from outside (a dead peer, a kill -9) keeps what was flushed: at most this much wall time
 # of series samples is lost. A flush costs ~1 ms; samples come every few steps.

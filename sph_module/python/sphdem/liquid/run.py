@@ -5,10 +5,11 @@ import sys
 import time as wallclock
 from pathlib import Path
 
-from sphdem import _core, checkpoint
-from sphdem.build import make_simulation
-from sphdem.output import ResultFile
-from sphdem.wall_motion import RotatingWalls
+from sphdem import _core
+from sphdem.liquid import checkpoint
+from sphdem.liquid.build import make_simulation
+from sphdem.liquid.output import ResultFile
+from sphdem.liquid.wall_motion import RotatingWalls
 
 
 class RunResult(dict):
@@ -30,7 +31,7 @@ def run_scene(scene: dict, output: str | Path | None = None, quiet: bool = False
     """Runs a validated scene to its end time. Returns a RunResult; on an instability the HDF5 file keeps
     everything written so far plus /last_good, and the result's status is 'unstable'.
 
-    With output.checkpoint_interval > 0 a checkpoint is written at that interval (sphdem/checkpoint.py);
+    With output.checkpoint_interval > 0 a checkpoint is written at that interval (sphdem/liquid/checkpoint.py);
     restart=True continues from it. stop_at [s] ends the run early, as an interruption would (tests)."""
     out_cfg = scene["output"]
     path = Path(output or out_cfg["file"] or f"{scene['name']}.h5")

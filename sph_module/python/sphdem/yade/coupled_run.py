@@ -6,13 +6,15 @@ import os
 import sys
 from pathlib import Path
 
-from sphdem import coupled_checkpoint, scene as scene_mod
+from sphdem import scene as scene_mod
+from sphdem.coupling import checkpoint as coupled_checkpoint
 from sphdem.scene import format_overrides
-from sphdem.preflight import has_solids, preflight
-from sphdem.job_report import run_coupled_job
-from sphdem.yade.launcher import build_command, coupled_env
+from sphdem.liquid.preflight import has_solids, preflight
+from sphdem.coupling.job_report import run_coupled_job
+from sphdem.coupling.jobs import coupled_env
+from sphdem.yade.launcher import build_command
 
-REPO = Path(__file__).resolve().parents[3]
+REPO = Path(__file__).resolve().parents[4]
 YADE_SCRIPT = REPO / "yade_scripts" / "coupled_scene.py"
 MIXER_YADE_SCRIPT = REPO / "yade_scripts" / "mixer_scene.py"
 
@@ -58,7 +60,7 @@ def run_coupled_scene(scene_path: Path, out: Path, overrides: dict, timeout_s: f
     out.parent.mkdir(parents=True, exist_ok=True)
     script = MIXER_YADE_SCRIPT if scene["mixer"] is not None else YADE_SCRIPT
     env = coupled_environment(scene["dem"]["threads"])
-    env["SPHDEM_FLUID_OUT"] = str(out)  # the liquid's reach (sphdem/reach.py), checkpoints, DEM statistics
+    env["SPHDEM_FLUID_OUT"] = str(out)  # the liquid's reach (sphdem/coupling/reach.py), checkpoints, DEM statistics
     liquid_checkpoint = None
     if restart:
         dem_iter, liquid_checkpoint, dem_save = coupled_checkpoint.latest_pair(out)

@@ -12,7 +12,7 @@ liquid imports no experiment.
 """
 from __future__ import annotations
 
-from sphdem.wall_motion import RotatingWalls
+from sphdem.liquid.wall_motion import RotatingWalls
 
 
 class Driver:
@@ -45,7 +45,7 @@ class Driver:
 
 
 class SceneWallMotion(Driver):
-    """The scene's own turning walls (walls[k].rotation; sphdem.wall_motion)."""
+    """The scene's own turning walls (walls[k].rotation; sphdem.liquid.wall_motion)."""
 
     def __init__(self, scene: dict):
         self.walls = RotatingWalls(scene)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from sphdem.scene_values import SceneError
+from sphdem.scene.values import SceneError
 
 CONTACT_SCHEMA = {
     "normal_stiffness": ("overlap_1pct", "k_n of a sphere-sphere contact [N/m], or 'overlap_1pct' (paper sec 2.5)"),

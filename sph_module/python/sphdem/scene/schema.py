@@ -6,12 +6,11 @@ description. Viscosity is always *kinematic* (m^2/s); the dynamic viscosity is r
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
-from sphdem.scene_values import REQUIRED, SceneError  # noqa: F401 (re-exported: scene.SceneError)
-from sphdem.scene_values import fill_section as _fill, number as _number, vector3 as _vector
+from sphdem.scene.values import REQUIRED, SceneError
+from sphdem.scene.values import fill_section as _fill, number as _number, vector3 as _vector
 
 # Schema: key -> (default, description). A dict value is a nested section; REQUIRED marks a key
 # without default. Lists of regions/walls are validated by their own functions.
@@ -124,10 +123,10 @@ SCHEMA = {
         "dt": (None, "DEM time step [s]; required for a coupled run (the DEM's stable step depends on its "
                      "contact stiffness, which the liquid does not know); a mixer scene derives it from dem.contact"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
-        "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/mixer/contact.py); filled in by "
+        "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/scene/mixer_contact.py); filled in by "
                           "the mixer section"),
     },
-    "mixer": (None, "high-shear mixer experiment (sphdem/mixer/scene_section.py: `python3 -m sphdem keys --mixer`)"),
+    "mixer": (None, "high-shear mixer experiment (sphdem/scene/mixer_section.py: `python3 -m sphdem keys --mixer`)"),
     "stability": {
         "max_density_ratio": (1.5, "rho/rho0 above which the run stops as unstable"),
         "max_mach": (1.0, "|v|/c0 above which the run stops as unstable"),
@@ -160,7 +159,7 @@ ROTATION_KEYS = {
 
 def _rotation(value, path: str) -> dict:
     """A box that turns about an axis on a schedule (the mixer's BladeSchedule): its lo/hi give its pose at
-    t = 0; the liquid's walls follow it every step (sphdem.wall_motion)."""
+    t = 0; the liquid's walls follow it every step (sphdem.liquid.wall_motion)."""
     r = _fill(value, ROTATION_KEYS, path)
     out = {"centre": _vector(r["centre"], path + ".centre"),
            "axis": _unit(_vector(r["axis"], path + ".axis"), path + ".axis"),
@@ -406,60 +405,6 @@ def has_solids(scene: dict) -> bool:
     """Whether a validated scene has solids (spheres, lattices or a packing file): a coupled scene."""
     sol = scene["solids"]
     return bool(sol["spheres"] or sol["lattices"] or sol["packing_file"])
-
-
-def read_raw(path: str | Path, overrides: dict | None = None) -> dict:
-    """A scene file as written, with `overrides` (dotted keys, 'liquid.particle_spacing') applied; not
-    validated (see load)."""
-    path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SceneError(f"scene file not found: {path}") from None
-    except json.JSONDecodeError as err:
-        raise SceneError(f"scene file {path} is not valid JSON: {err}") from None
-    for dotted, value in (overrides or {}).items():
-        set_dotted(raw, dotted, value)
-    return raw
-
-
-def load(path: str | Path, overrides: dict | None = None) -> dict:
-    """Reads and validates a scene file; `overrides` maps dotted keys ('liquid.particle_spacing') to values."""
-    raw = read_raw(path, overrides)
-    if raw.get("mixer") is not None:
-        from sphdem.mixer.scene_section import expand  # the mixer derives walls, liquid and solids
-        raw = expand(raw)
-    return validate(raw)
-
-
-def format_overrides(overrides: dict) -> list[str]:
-    """The inverse of overrides_from: KEY=VALUE strings (values as JSON) for a launcher's --set arguments."""
-    return [f"{key}={json.dumps(value)}" for key, value in overrides.items()]
-
-
-def overrides_from(pairs: list[str]) -> dict:
-    """--set KEY=VALUE pairs as a dict of scene overrides; values are JSON where they parse, else strings.
-    (Here, not in the CLI, so the layers below the command line can take overrides without importing it.)"""
-    out = {}
-    for pair in pairs:
-        if "=" not in pair:
-            raise SystemExit(f"--set expects key=value, got {pair!r}")
-        key, text = pair.split("=", 1)
-        try:
-            out[key] = json.loads(text)
-        except json.JSONDecodeError:
-            out[key] = text
-    return out
-
-
-def set_dotted(raw: dict, dotted: str, value) -> None:
-    keys = dotted.split(".")
-    node = raw
-    for key in keys[:-1]:
-        node = node.setdefault(key, {})
-        if not isinstance(node, dict):
-            raise SceneError(f"override '{dotted}': '{key}' is not a section")
-    node[keys[-1]] = value
 
 
 def dem_steps(t: float, dt: float) -> int:

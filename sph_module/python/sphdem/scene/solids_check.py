@@ -9,10 +9,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from sphdem.scene import SceneError
-from sphdem.wall_distance import signed_distances
+from sphdem.scene.wall_distance import signed_distances
 
 # Overlap allowed at the start, as a fraction of the smaller diameter: the overlap the mixer's contact is
-# designed for at its fastest impact (1 %, sphdem/mixer/contact.py). Settled beds start far below it
+# designed for at its fastest impact (1 %, sphdem/scene/mixer_contact.py). Settled beds start far below it
 # (0.02-0.04 % measured on the default and the paper-size fills).
 START_OVERLAP_LIMIT = 0.01
 

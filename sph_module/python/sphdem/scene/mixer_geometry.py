@@ -55,7 +55,7 @@ class MixerGeometry:
     def blade_frames(self, theta: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Per blade: (centre [m], axes 3x3 with columns e_r, chord, face normal, half extents [m]).
         Written out in scalars. The liquid's blade walls start from it and turn on the blade schedule
-        (sphdem.wall_motion); the DEM sides and the analysis evaluate it at any angle."""
+        (sphdem.liquid.wall_motion); the DEM sides and the analysis evaluate it at any angle."""
         cr, sr = math.cos(self.rake_angle), math.sin(self.rake_angle)
         half = np.array([0.5 * self.blade_length, 0.5 * self.blade_height, 0.5 * self.blade_thickness])
         ax, ay, az = self.axis_point

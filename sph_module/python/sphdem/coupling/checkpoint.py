@@ -3,7 +3,7 @@ DEM step by the two programs, and found again as a pair.
 
 Both sides know the step from the scene: every `output.checkpoint_interval / dem.dt` DEM steps (at least
 one), counted as the DEM's iteration after the step. The DEM writes `<out>.checkpoint.<iter>.dem<ext>`
-(YADE: O.save), the liquid `<out>.checkpoint.<iter>.liquid.h5` (sphdem/checkpoint.py plus the coupled
+(YADE: O.save), the liquid `<out>.checkpoint.<iter>.liquid.h5` (sphdem/liquid/checkpoint.py plus the coupled
 counters). The two are written by different processes, so a run stopped at any moment may hold the newer
 one of either side only: each side keeps its two newest, and a restart takes the newest iteration that
 both sides hold.

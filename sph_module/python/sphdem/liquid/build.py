@@ -12,12 +12,12 @@ import math
 import numpy as np
 
 from sphdem import _core
-from sphdem.fill_mass import ring_fill_masses
+from sphdem.liquid.fill_mass import ring_fill_masses
 from sphdem.scene import SceneError
-from sphdem.solids import sphere_list
-from sphdem.solids_check import check_solids
-from sphdem.wall_distance import box_outside_distance, signed_distances  # noqa: F401 (used here and re-exported)
-from sphdem.wall_particles import dummy_particles, ring_fill
+from sphdem.scene.solids import sphere_list
+from sphdem.scene.solids_check import check_solids
+from sphdem.scene.wall_distance import box_outside_distance, signed_distances  # noqa: F401 (used here and re-exported)
+from sphdem.liquid.wall_particles import dummy_particles, ring_fill
 
 FLUID, BOUNDARY, SLIDING_BOUNDARY = 0, 1, 2  # ParticleKind (particle_arrays.hpp)
 

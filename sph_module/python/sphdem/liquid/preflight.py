@@ -1,6 +1,6 @@
 """Every check a run makes before its first step, in one place, so `sphdem check` refuses exactly what
 `sphdem run`, `sphdem coupled` and `sphdem mixer` refuse: the scene's keys (sphdem.scene.load, done by the
-caller), the liquid regions, walls and solids as built (sphdem.build: a region that gives no particle, a
+caller), the liquid regions, walls and solids as built (sphdem.liquid.build: a region that gives no particle, a
 sphere outside the domain, behind a wall or overlapping another), the fixed time step against the stable
 limit (the engine), and what a coupled run needs besides (dem.dt)."""
 from __future__ import annotations
@@ -18,7 +18,7 @@ def preflight(scene: dict) -> str:
     """Builds the liquid, walls and solids of a validated scene as a run would (no step is taken) and
     raises the run's own error (SceneError, _core.ParameterError) if it would refuse; returns a one-line
     summary of what would run."""
-    from sphdem.build import make_simulation  # the engine's module: loaded only when a check needs it
+    from sphdem.liquid.build import make_simulation  # the engine's module: loaded only when a check needs it
     if has_solids(scene) or scene.get("mixer"):
         require_dem_dt(scene)
     sim, particles = make_simulation(scene)
@@ -26,6 +26,6 @@ def preflight(scene: dict) -> str:
     summary = (f"{n_liquid} liquid + {len(particles['kind']) - n_liquid} wall particles, "
                f"time step {sim.dt:.3g} s")
     if has_solids(scene):
-        from sphdem.solids import sphere_list
+        from sphdem.scene.solids import sphere_list
         summary += f", {len(sphere_list(scene)[1])} solid spheres (DEM step {scene['dem']['dt']:.3g} s)"
     return summary

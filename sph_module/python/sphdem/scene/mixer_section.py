@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.mixer.contact import CONTACT_SCHEMA, check_contact, resolve_contact
-from sphdem.mixer.geometry import MixerGeometry
-from sphdem.rotation_schedule import BladeSchedule
-from sphdem.scene_values import SceneError, fill_section as _fill, number as _number, vector3 as _vector
+from sphdem.scene.mixer_contact import CONTACT_SCHEMA, check_contact, resolve_contact
+from sphdem.scene.mixer_geometry import MixerGeometry
+from sphdem.scene.rotation_schedule import BladeSchedule
+from sphdem.scene.values import SceneError, fill_section as _fill, number as _number, vector3 as _vector
 
 MIXER_SCHEMA = {
     "vessel_diameter": (0.4, "[m] (Table 3)"),

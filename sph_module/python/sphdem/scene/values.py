@@ -1,5 +1,5 @@
 """The rules every scene value is checked by, shared by the scene schema (sphdem.scene) and the sections
-that extend it (the mixer's, sphdem/mixer/scene_section.py), so neither imports the other for them:
+that extend it (the mixer's, sphdem/scene/mixer_section.py), so neither imports the other for them:
 a section filled from its schema (unknown keys refused, required keys demanded, defaults copied), finite
 numbers with their limits and unit, and 3-vectors. Each error names the key path and the rule."""
 from __future__ import annotations

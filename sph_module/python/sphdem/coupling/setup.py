@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from sphdem import _core
-from sphdem.solids import coupling_values
+from sphdem.scene.solids import coupling_values
 
 
 def make_coupling(scene: dict, sim) -> tuple:

@@ -7,7 +7,7 @@ scheduled dynamically; ~1e-15 m after 0.12 s of dam break). Before writing, the 
 built from the saved arrays does), and the accelerations, densities, pressures and the viscous velocity
 estimate are restored, not recomputed. The result file is cut back to what it held at the checkpoint.
 
-Coupled runs (sphdem/coupled_checkpoint.py) store their sphere states and forces as `extra` arrays next
+Coupled runs (sphdem/coupling/checkpoint.py) store their sphere states and forces as `extra` arrays next
 to the liquid's, and rebuild the moving blade walls with `extra_walls`.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from sphdem import _core
-from sphdem.build import make_config
+from sphdem.liquid.build import make_config
 
 STATE = ("position", "velocity", "acceleration", "density", "pressure", "mass", "kind", "id", "viscous_velocity")
 

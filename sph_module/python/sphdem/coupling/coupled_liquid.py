@@ -26,12 +26,13 @@ import time as wallclock
 
 import numpy as np
 
-from sphdem import _core, checkpoint
-from sphdem.build import make_simulation
-from sphdem.coupling_setup import make_coupling
-from sphdem.coupled_drivers import Driver, SceneWallMotion
-from sphdem.coupled_recorder import CoupledRecorder
-from sphdem.output import ResultFile
+from sphdem import _core
+from sphdem.liquid import checkpoint
+from sphdem.liquid.build import make_simulation
+from sphdem.coupling.setup import make_coupling
+from sphdem.coupling.drivers import Driver, SceneWallMotion
+from sphdem.coupling.recorder import CoupledRecorder
+from sphdem.liquid.output import ResultFile
 
 
 def log(msg: str) -> None:
@@ -60,9 +61,9 @@ def describe_timings(t: dict) -> str:
 class CoupledLiquid:
     def __init__(self, scene: dict, out_path: str, backend: str, restart_from: str | None = None,
                  drivers: list[Driver] | None = None):
-        """`restart_from`: a liquid checkpoint of this scene (sphdem/coupled_checkpoint.py); the run then
+        """`restart_from`: a liquid checkpoint of this scene (sphdem/coupling/checkpoint.py); the run then
         continues from it, appending to its result file cut back to the checkpoint. `drivers`: what moves
-        or records besides the liquid (sphdem/coupled_drivers.py; sphdem.scene_drivers.scene_drivers(scene)
+        or records besides the liquid (sphdem/coupling/drivers.py; sphdem.scene_drivers.scene_drivers(scene)
         gives a scene's); default the scene's own turning walls."""
         self.scene = scene
         if drivers is None:
