@@ -209,23 +209,22 @@ def run_point(case: str, s: dict, workdir: str, t_end: float) -> dict:
     elif case == "settling":
         from sphdem import verification
         from sphdem.analysis import settling
-        from sphdem.scene import overrides_from
         from sphdem.yade.coupled_run import run_coupled_scene
-        sets = [f"liquid.particle_spacing={s['spacing']}", f"dem.dt={s['dem_dt']}"]
+        overrides = {"liquid.particle_spacing": s["spacing"], "dem.dt": s["dem_dt"]}
         h5 = workdir / "settling.h5"
-        code = run_coupled_scene(verification.STUDIES / "settling_sphere" / "scene.json", h5, overrides_from(sets),
+        code = run_coupled_scene(verification.STUDIES / "settling_sphere" / "scene.json", h5, overrides,
                                  timeout_s=COUPLED_TIMEOUT_S)
         r = {"status": "completed" if code == 0 else ("timeout" if code == 124 else f"exit code {code}")}
         out = {"error": None}
         if h5.exists() and code == 0:
-            rep = settling.report(h5, verification.load("settling_sphere", overrides_from(sets)))
+            rep = settling.report(h5, verification.load("settling_sphere", overrides))
             out = {"error": abs(rep["relative_error"]), "relative_error": rep["relative_error"],
                    "terminal_velocity": rep["terminal_velocity"], "spread": rep["spread"],
                    "stokes_velocity": rep["stokes_velocity"]}
     elif case == "u_tube":
         from sphdem import verification
-        sets = [f"liquid.particle_spacing={s['spacing']}", f"time.courant={s['courant']}"]
-        r = verification.u_tube(workdir, "scene_short.json", sets, plot=False, timeout_s=COUPLED_TIMEOUT_S)
+        overrides = {"liquid.particle_spacing": s["spacing"], "time.courant": s["courant"]}
+        r = verification.u_tube(workdir, "scene_short.json", overrides, plot=False, timeout_s=COUPLED_TIMEOUT_S)
         if r["status"] == 124 or str(r["status"]) == "exit code 124":
             r["status"] = "timeout"
         r2 = r.get("r2", math.nan)

@@ -23,6 +23,9 @@ from sphdem.scene import SceneError
     ("liquid__shifting__enabled", "yes", "'liquid.shifting.enabled' = 'yes': must be true or false"),
     ("liquid__shifting__surface_divergence", 3.5, "'liquid.shifting.surface_divergence' = 3.5: must lie in"),
     ("liquid__shifting__coefficient", 0.0, "'liquid.shifting.coefficient' = 0.0: must be > 0"),
+    # an optional pair term's parameter, checked by its row of the engine's table (kPairTermParameters)
+    ("liquid__artificial_viscosity", -0.1, "'liquid.artificial_viscosity' = -0.1: must be >= 0"),
+    ("liquid__artificial_viscosity", "strong", "'liquid.artificial_viscosity' must be a finite number"),
 ])
 def test_invalid_values_are_named(key, value, expected):
     with pytest.raises(SceneError) as err:
@@ -47,6 +50,25 @@ def test_zero_mass_and_nonpositive_h_rejected_by_engine():
     parts["mass"][5] = 1e-3
     cfg.fluid.smoothing_length = -0.01
     with pytest.raises(ParameterError, match="'smoothing_length' = -0.01: must be > 0 m"):
+        _core.Simulation(parts["position"], parts["velocity"], parts["mass"], parts["kind"], parts["id"], cfg)
+
+
+def test_pair_term_parameters_come_from_the_engines_table():
+    # One row of kPairTermParameters (fluid_model.hpp) gives the scene key with its default and unit, the check
+    # above, the engine configuration and the engine's own refusal: no line of its own in the schema or build.
+    from sphdem import _core
+    from sphdem.liquid.build import make_config, make_particles
+    from sphdem.scene import SCHEMA
+    rows = {row["name"]: row for row in _core.FluidModel.pair_term_parameters()}
+    assert rows["artificial_viscosity"]["minimum"] == 0.0 and rows["artificial_viscosity"]["default"] == 0.0
+    default, text = SCHEMA["liquid"]["artificial_viscosity"]
+    assert default == 0.0 and "Monaghan" in text and "[-]" in text
+    scene = load_scene("hydrostatic", liquid__artificial_viscosity=0.07)
+    parts = make_particles(scene)
+    cfg = make_config(scene, parts)
+    assert cfg.fluid.artificial_viscosity == 0.07
+    cfg.fluid.artificial_viscosity = float("nan")  # the engine refuses it too, NaN included
+    with pytest.raises(ParameterError, match="'artificial_viscosity' = nan: must be >= 0"):
         _core.Simulation(parts["position"], parts["velocity"], parts["mass"], parts["kind"], parts["id"], cfg)
 
 

@@ -86,9 +86,9 @@ def test_darcy_constant_sets_the_fitted_permeability(tmp_path):
     # give a smaller permeability (the dependence its calibration against a target permeability inverts).
     k = {}
     for c in (150.0, 500.0):
-        r = verification.u_tube(tmp_path, "scene_short.json", ["coupling.drag_law=paper",
-                                                              "coupling.viscous_multiplier=3.08",
-                                                              f"coupling.darcy_constant={c}", "time.end=40"],
+        r = verification.u_tube(tmp_path, "scene_short.json", {"coupling.drag_law": "paper",
+                                                              "coupling.viscous_multiplier": 3.08,
+                                                              "coupling.darcy_constant": c, "time.end": 40},
                                 plot=False, timeout_s=900)
         assert r["status"] == "completed" and r["regime"] == "monotonic", r
         assert r["r2"] > 0.98, r
@@ -102,7 +102,7 @@ def test_paper_size_u_tube_with_the_papers_coupling_oscillates(tmp_path):
     # studies/u_tube/scene.json: 7500 liquid particles of dx = 1 m, 1000 spheres, the paper's k_visc = 3.08
     # and C = 8.07e-7 m^2 (lambda ~ 1), 60 s. The block's drag is too weak to damp the manometer mode:
     # Delta H swings through 0 and eq 27 does not apply; the envelope of |Delta H| still decays.
-    r = verification.u_tube(tmp_path, "scene.json", ["coupling.drag_law=paper", "coupling.viscous_multiplier=3.08"],
+    r = verification.u_tube(tmp_path, "scene.json", {"coupling.drag_law": "paper", "coupling.viscous_multiplier": 3.08},
                             timeout_s=4 * 3600)
     assert r["status"] == "completed", r
     assert r["regime"] == "oscillating", r

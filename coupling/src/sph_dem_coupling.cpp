@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include "sphdem/coupling/darcy.hpp"
+#include "sphdem/cell_grid.hpp"
 #include "sphdem/errors.hpp"
 #include "sphdem/pair_terms.hpp"  // eq 6 and eq 7: the liquid's own pair factors, with a sphere as partner j
 
@@ -174,7 +175,6 @@ void SphDemCoupling::assign_volume_kernels() {
 namespace {
 // Distance from x to the interval [lo, lo + w] (0 inside).
 inline double gap(double x, double lo, double w) { return std::max(0.0, std::max(lo - x, x - (lo + w))); }
-inline long wrap_index(long k, long n) { return ((k % n) + n) % n; }
 }  // namespace
 
 // Linked cells at least 2h wide: a liquid particle's candidates are the cells within reach_cells_ =
@@ -240,7 +240,7 @@ void SphDemCoupling::build_grid() {
       c[a] = int(std::floor((position_[3 * s + a] - cell_origin_[a]) * inv_cell_width_[a]));
       c[a] = std::min(std::max(c[a], 0), cells_[a] - 1);  // wrapped positions may round onto hi
     }
-    cell_of[s] = (std::int64_t(c[2]) * cells_[1] + c[1]) * cells_[0] + c[0];
+    cell_of[s] = cell_grid::flat_index(c[0], c[1], c[2], cells_);
     ++cell_start_[cell_of[s] + 1];
   }
   for (std::size_t c = 0; c < total; ++c) cell_start_[c + 1] += cell_start_[c];
@@ -256,7 +256,7 @@ void SphDemCoupling::build_grid() {
   for (long cz = 0; cz < cells_[2]; ++cz)
     for (long cy = 0; cy < cells_[1]; ++cy)
       for (long cx = 0; cx < cells_[0]; ++cx) {
-        const std::int64_t cell = (std::int64_t(cz) * cells_[1] + cy) * cells_[0] + cx;
+        const std::int64_t cell = cell_grid::flat_index(cx, cy, cz, cells_);
         if (cell_start_[cell] == cell_start_[cell + 1]) continue;
         const long c[3] = {cx, cy, cz};
         long lo[3], hi[3];
@@ -276,10 +276,10 @@ void SphDemCoupling::build_grid() {
         for (long kz = lo[2]; kz <= hi[2]; ++kz)
           for (long ky = lo[1]; ky <= hi[1]; ++ky)
             for (long kx = lo[0]; kx <= hi[0]; ++kx) {
-              const long w[3] = {domain_.periodic[0] ? wrap_index(kx, cells_[0]) : kx,
-                                 domain_.periodic[1] ? wrap_index(ky, cells_[1]) : ky,
-                                 domain_.periodic[2] ? wrap_index(kz, cells_[2]) : kz};
-              near_cell_[(std::int64_t(w[2]) * cells_[1] + w[1]) * cells_[0] + w[0]] = 1;
+              const long w[3] = {domain_.periodic[0] ? cell_grid::wrap(kx, cells_[0]) : kx,
+                                 domain_.periodic[1] ? cell_grid::wrap(ky, cells_[1]) : ky,
+                                 domain_.periodic[2] ? cell_grid::wrap(kz, cells_[2]) : kz};
+              near_cell_[cell_grid::flat_index(w[0], w[1], w[2], cells_)] = 1;
             }
       }
 }
@@ -304,7 +304,7 @@ void SphDemCoupling::for_each_candidate(const double* x, Visit&& visit) const {
     c[a] = long(std::floor((xw[a] - cell_origin_[a]) * inv_cell_width_[a]));
   }
   if (c[0] >= 0 && c[0] < cells_[0] && c[1] >= 0 && c[1] < cells_[1] && c[2] >= 0 && c[2] < cells_[2] &&
-      !near_cell_[(std::int64_t(c[2]) * cells_[1] + c[1]) * cells_[0] + c[0]])
+      !near_cell_[cell_grid::flat_index(c[0], c[1], c[2], cells_)])
     return;  // no sphere within reach of this cell
   auto axis_range = [&](int a, long& k0, long& k1) {
     if (all_cells_[a]) {
@@ -323,7 +323,7 @@ void SphDemCoupling::for_each_candidate(const double* x, Visit&& visit) const {
   auto axis_gap = [&](int a, long k) {
     return all_cells_[a] ? 0.0 : gap(xw[a], cell_origin_[a] + double(k) * cell_width_[a], cell_width_[a]);
   };
-  auto cell_index = [&](int a, long k) { return domain_.periodic[a] ? wrap_index(k, cells_[a]) : k; };
+  auto cell_index = [&](int a, long k) { return domain_.periodic[a] ? cell_grid::wrap(k, cells_[a]) : k; };
 
   long z0, z1, y0, y1, x0, x1;
   axis_range(2, z0, z1);
@@ -336,7 +336,7 @@ void SphDemCoupling::for_each_candidate(const double* x, Visit&& visit) const {
     for (long ky = y0; ky <= y1; ++ky) {
       const double gy = axis_gap(1, ky), ryz = rz - gy * gy;
       if (ryz <= 0.0) continue;
-      const std::int64_t row = (std::int64_t(cz) * cells_[1] + cell_index(1, ky)) * cells_[0];
+      const std::int64_t row = cell_grid::flat_index(0, cell_index(1, ky), cz, cells_);
       long a0 = x0, a1 = x1;
       if (reach_cells_[0] > 1 && !all_cells_[0]) {  // trim the x-run to cells within sqrt(s^2 - gy^2 - gz^2)
         const double rho = std::sqrt(ryz);

@@ -54,14 +54,26 @@ PYBIND11_MODULE(_core, m) {
   m.def("kernel_derivative", [](double r, double h) { return CubicSplineKernel(h).derivative(r); },
         py::arg("r"), py::arg("h"), "dW/dr [1/m^4]");
 
-  py::class_<FluidModel>(m, "FluidModel")
-      .def(py::init<>())
+  py::class_<FluidModel> fluid_model(m, "FluidModel");
+  fluid_model.def(py::init<>())
       .def_readwrite("rest_density", &FluidModel::rest_density, "rho0 [kg/m^3]")
       .def_readwrite("sound_speed", &FluidModel::sound_speed, "c0 [m/s]")
       .def_readwrite("kinematic_viscosity", &FluidModel::kinematic_viscosity, "nu [m^2/s]")
       .def_readwrite("smoothing_length", &FluidModel::smoothing_length, "h [m]")
-      .def_readwrite("artificial_viscosity", &FluidModel::artificial_viscosity, "Monaghan alpha [-]")
       .def_readwrite("clamp_negative_pressure", &FluidModel::clamp_negative_pressure);
+  // The optional pair terms' parameters come from their table (fluid_model.hpp), and so does their
+  // description for the scene schema.
+  for (const PairTermParameter& parameter : kPairTermParameters)
+    fluid_model.def_readwrite(parameter.name, parameter.member, parameter.description);
+  fluid_model.def_static("pair_term_parameters", [] {
+    py::list rows;
+    const FluidModel defaults;
+    for (const PairTermParameter& parameter : kPairTermParameters)
+      rows.append(py::dict(py::arg("name") = parameter.name, py::arg("unit") = parameter.unit,
+                           py::arg("minimum") = parameter.minimum, py::arg("default") = defaults.*parameter.member,
+                           py::arg("description") = parameter.description));
+    return rows;
+  }, "The optional pair terms' parameters: name (the scene key liquid.<name>), unit, minimum, default, description");
 
   py::class_<Domain>(m, "Domain")
       .def(py::init<>())

@@ -1,5 +1,7 @@
 #include "sphdem/fluid_model.hpp"
 
+#include <sstream>
+
 #include "sphdem/errors.hpp"
 
 namespace sphdem {
@@ -9,7 +11,14 @@ void FluidModel::validate() const {
   require_positive("sound_speed", sound_speed, "m/s");
   require_positive("kinematic_viscosity", kinematic_viscosity, "m^2/s");
   require_positive("smoothing_length", smoothing_length, "m");
-  if (artificial_viscosity < 0.0) throw_parameter("artificial_viscosity", artificial_viscosity, "must be >= 0");
+  for (const PairTermParameter& parameter : kPairTermParameters) {
+    const double value = this->*parameter.member;
+    if (!(value >= parameter.minimum)) {  // also refuses NaN
+      std::ostringstream limit;
+      limit << "must be >= " << parameter.minimum << " [" << parameter.unit << "]";
+      throw_parameter(parameter.name, value, limit.str());
+    }
+  }
 }
 
 }  // namespace sphdem

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sphdem/cell_grid.hpp"
 #include "sphdem/errors.hpp"
 
 #include <omp.h>
@@ -61,11 +62,11 @@ struct CellGrid {
   std::int64_t count() const { return std::int64_t(cells[0]) * cells[1] * cells[2]; }
   int coord(const double* x, const Domain& domain, int a) const {
     int c = int(std::floor((x[a] - domain.lo[a]) / size[a]));
-    if (domain.periodic[a]) c = ((c % cells[a]) + cells[a]) % cells[a];
+    if (domain.periodic[a]) c = int(cell_grid::wrap(c, cells[a]));
     return std::clamp(c, 0, cells[a] - 1);  // particles just outside a solid box side still bin
   }
   std::int64_t index(const double* x, const Domain& domain) const {
-    return (std::int64_t(coord(x, domain, 2)) * cells[1] + coord(x, domain, 1)) * cells[0] + coord(x, domain, 0);
+    return cell_grid::flat_index(coord(x, domain, 0), coord(x, domain, 1), coord(x, domain, 2), cells);
   }
 };
 }  // namespace
@@ -96,8 +97,7 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
   std::vector<std::int64_t> particle_cell(n);
   std::vector<std::int64_t> cell_start(n_cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t c =
-        (std::int64_t(cell_coord(i, 2)) * cells[1] + cell_coord(i, 1)) * cells[0] + cell_coord(i, 0);
+    const std::int64_t c = cell_grid::flat_index(cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2), cells);
     particle_cell[i] = c;
     ++cell_start[c + 1];
   }
@@ -121,10 +121,10 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
           int c3[3] = {ci[0] + dxc, ci[1] + dy, ci[2] + dz};
           bool inside = true;
           for (int a = 0; a < 3; ++a) {
-            if (domain.periodic[a]) c3[a] = (c3[a] + cells[a]) % cells[a];
+            if (domain.periodic[a]) c3[a] = int(cell_grid::wrap(c3[a], cells[a]));
             else if (c3[a] < 0 || c3[a] >= cells[a]) inside = false;
           }
-          if (inside && liquid_in_cell[(std::int64_t(c3[2]) * cells[1] + c3[1]) * cells[0] + c3[0]] > 0) return true;
+          if (inside && liquid_in_cell[cell_grid::flat_index(c3[0], c3[1], c3[2], cells)] > 0) return true;
         }
     return false;
   };
@@ -147,9 +147,8 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
     for (int cz = lo[2]; cz <= hi[2]; ++cz)
       for (int cy = lo[1]; cy <= hi[1]; ++cy)
         for (int cx = lo[0]; cx <= hi[0]; ++cx) {
-          const int wx = (cx + cells[0]) % cells[0], wy = (cy + cells[1]) % cells[1],
-                    wz = (cz + cells[2]) % cells[2];
-          const std::int64_t c = (std::int64_t(wz) * cells[1] + wy) * cells[0] + wx;
+          const std::int64_t c = cell_grid::flat_index(cell_grid::wrap(cx, cells[0]), cell_grid::wrap(cy, cells[1]),
+                                                       cell_grid::wrap(cz, cells[2]), cells);
           for (std::int64_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
             const std::int32_t j = cell_particles[k];
             if (std::size_t(j) == i) continue;

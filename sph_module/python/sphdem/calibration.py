@@ -32,7 +32,6 @@ from pathlib import Path
 
 from sphdem import scene as scene_mod
 from sphdem.analysis import settling
-from sphdem.scene import overrides_from
 from sphdem.yade.coupled_run import run_coupled_scene
 from sphdem.scene.solids import CALIBRATION_FILE, UNCALIBRATED
 
@@ -41,24 +40,24 @@ PAPER_VALUES = UNCALIBRATED["paper"]
 STUDIES = Path(__file__).resolve().parents[3] / "studies"
 
 
-def settling_speed(scene_file: Path, k_visc: float, workdir: Path, sets: list[str] = ()) -> dict:
+def settling_speed(scene_file: Path, k_visc: float, workdir: Path, overrides: dict | None = None) -> dict:
     out = workdir / f"settling_k{k_visc:.4f}.h5"
-    sets = [*sets, f"coupling.viscous_multiplier={k_visc}"]
-    code = run_coupled_scene(scene_file, out, overrides_from(sets), timeout_s=3600)
+    overrides = {**(overrides or {}), "coupling.viscous_multiplier": k_visc}
+    code = run_coupled_scene(scene_file, out, overrides, timeout_s=3600)
     if code != 0:
         raise RuntimeError(f"settling run with k_visc = {k_visc} failed (exit {code})")
-    scene = scene_mod.load(scene_file, overrides_from(sets))
+    scene = scene_mod.load(scene_file, overrides)
     return settling.report(out, scene)
 
 
 def calibrate_viscous_multiplier(full: bool = False, tolerance: float = 0.01, max_runs: int = 5,
-                                 start: float = PAPER_VALUES["viscous_multiplier"], sets: list[str] = ()) -> dict:
+                                 start: float = PAPER_VALUES["viscous_multiplier"], overrides: dict | None = None) -> dict:
     scene_file = STUDIES / "settling_sphere" / ("scene_full.json" if full else "scene.json")
     history, curves = [], {}
     k = start
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(max_runs):
-            r = settling_speed(scene_file, k, Path(tmp), list(sets))
+            r = settling_speed(scene_file, k, Path(tmp), overrides)
             curves[f"k_visc = {k:.3f}: V = {r['terminal_velocity']:.4f} m/s"] = r
             history.append({"viscous_multiplier": k, "terminal_velocity": r["terminal_velocity"],
                             "relative_error": r["relative_error"], "spread": r["spread"]})
@@ -85,7 +84,7 @@ KOZENY_CARMAN_C = 1.0 / 45.0
 
 
 def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: float = 0.1, max_runs: int = 5,
-                             start: float = 150.0, viscous_multiplier: float | None = None, sets: list[str] = ()) -> dict:
+                             start: float = 150.0, viscous_multiplier: float | None = None, overrides: dict | None = None) -> dict:
     import math
 
     from sphdem import verification
@@ -94,10 +93,10 @@ def calibrate_darcy_constant(target_c29: float = KOZENY_CARMAN_C, tolerance: flo
     c19 = start
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(max_runs):
-            run_sets = [*sets, f"coupling.darcy_constant={c19}"]
+            run = {**(overrides or {}), "coupling.darcy_constant": c19}
             if viscous_multiplier is not None:
-                run_sets.append(f"coupling.viscous_multiplier={viscous_multiplier}")
-            r = verification.u_tube(Path(tmp), "scene_short.json", run_sets, plot=False, timeout_s=1800)
+                run["coupling.viscous_multiplier"] = viscous_multiplier
+            r = verification.u_tube(Path(tmp), "scene_short.json", run, plot=False, timeout_s=1800)
             c29 = r.get("C_eq29")
             history.append({"darcy_constant": c19, "C_eq29": c29, "regime": r.get("regime"), "r2": r.get("r2")})
             print(f"[calibrate] C_19 = {c19:.4g} m^2: {r.get('regime')}, fitted eq-29 C = {c29} (target {target_c29:.4g}), "
@@ -206,18 +205,18 @@ def main(full: bool = False, only: str | None = None, darcy_target: float = KOZE
         print(f"[calibrate] k_visc = {joint['viscous_multiplier']:.4f}, c_KC = {joint['kozeny_carman_multiplier']:.4f} "
               f"written to {path}", flush=True)
         return 0
-    sets = ["coupling.drag_law=paper"]
+    paper_law = {"coupling.drag_law": "paper"}
     if only in (None, "viscous"):
         previous = json.loads(CALIBRATION_FILE.read_text()).get("paper", {}) if CALIBRATION_FILE.exists() else {}
         visc = calibrate_viscous_multiplier(full, start=previous.get("viscous_multiplier")
-                                            or PAPER_VALUES["viscous_multiplier"], sets=sets)
+                                            or PAPER_VALUES["viscous_multiplier"], overrides=paper_law)
         path = write({"viscous_multiplier": visc["viscous_multiplier"], "viscous_multiplier_calibration": visc}, "paper")
         print(f"[calibrate] viscous_multiplier = {visc['viscous_multiplier']:.4f} written to {path}", flush=True)
     if only in (None, "darcy"):
         current = json.loads(CALIBRATION_FILE.read_text()).get("paper", {}) if CALIBRATION_FILE.exists() else {}
         start = current.get("darcy_constant") if current.get("darcy_constant", 0) > 1 else 150.0
         darcy = calibrate_darcy_constant(darcy_target, start=start, viscous_multiplier=current.get("viscous_multiplier"),
-                                         sets=sets)
+                                         overrides=paper_law)
         path = write({"darcy_constant": darcy["darcy_constant"], "darcy_constant_calibration": darcy}, "paper")
         print(f"[calibrate] darcy_constant = {darcy['darcy_constant']:.4g} m^2 written to {path}", flush=True)
     return 0

@@ -34,17 +34,8 @@ def add_backend_options(parser) -> None:
                         help="MPI ranks of the LIGGGHTS DEM (--dem liggghts; the liquid runs on rank 0)")
 
 
-def main(argv=None) -> int:
-    from_command_line = argv is None
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["liggghts"]:  # its own arguments, like the stock LIGGGHTS binary
-        if from_command_line and "OMP_WAIT_POLICY" not in os.environ:
-            # OpenMP reads it when it loads (already done): without PASSIVE, threads that spin while LIGGGHTS
-            # steps made a tiny mixer 40x slower on a busy 2-core machine. Start again with it set.
-            os.execve(sys.executable, [sys.executable, "-m", "sphdem", *argv],
-                      {**os.environ, "OMP_WAIT_POLICY": "PASSIVE"})
-        from sphdem.liggghts.frontend import main as liggghts_main
-        return liggghts_main(argv[1:])
+def build_parser() -> argparse.ArgumentParser:
+    """Every command and its options (the LIGGGHTS front end parses its own)."""
     ap = argparse.ArgumentParser(prog="sphdem", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scene file")
@@ -109,62 +100,101 @@ def main(argv=None) -> int:
     vx.add_argument("results", type=Path, nargs="+", metavar="RESULT.h5")
     k = sub.add_parser("keys", help="list every scene key with its default and unit")
     k.add_argument("--mixer", action="store_true", help="the keys of the 'mixer' and 'dem.contact' sections")
-    args = ap.parse_args(argv)
+    return ap
 
+
+def _keys(args) -> int:
+    if args.mixer:
+        from sphdem.scene.mixer_contact import CONTACT_SCHEMA
+        from sphdem.scene.mixer_section import MIXER_SCHEMA
+        print_keys(MIXER_SCHEMA, "mixer.")
+        print_keys(CONTACT_SCHEMA, "dem.contact.")
+    else:
+        print_keys(scene_mod.SCHEMA)
+    return 0
+
+
+def _yade(args) -> int:
+    from sphdem.yade.user_script import run_user_script
+    return run_user_script(args.script, args.scene, args.out, args.threads, args.timeout)
+
+
+def _xdmf(args) -> int:
+    from sphdem.liquid.xdmf import write_xdmf
+    for path in args.results:
+        if not path.is_file():
+            print(f"sphdem: error: results: no such file {path}", file=sys.stderr)
+            return 2
+        for view in write_xdmf(path):
+            print(view)
+    return 0
+
+
+def _check(args) -> int:
+    from sphdem.liquid.preflight import preflight
+    scene = scene_mod.load(args.scene)
+    summary = preflight(scene)  # every check a run makes before its first step
+    print(json.dumps(scene, indent=2))
+    print(f"sphdem: {args.scene}: ok: {summary}", file=sys.stderr)
+    return 0
+
+
+def _calibrate(args) -> int:
+    from sphdem.calibration import main as calibrate
+    return calibrate(args.full, args.only, args.darcy_target, args.law)
+
+
+def _coupled(args) -> int:
+    from sphdem.dem_backends import backend
+    return backend(args.dem).run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks,
+                                         args.timeout, args.restart)
+
+
+def _study(args) -> int:
+    from sphdem.study import run_study
+    return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout, args.dem,
+                     args.cases.split(",") if args.cases else None, args.until)
+
+
+def _mixer(args) -> int:
+    from sphdem.mixer_experiment import run_mixer
     try:
-        if args.command == "keys":
-            if args.mixer:
-                from sphdem.scene.mixer_contact import CONTACT_SCHEMA
-                from sphdem.scene.mixer_section import MIXER_SCHEMA
-                print_keys(MIXER_SCHEMA, "mixer.")
-                print_keys(CONTACT_SCHEMA, "dem.contact.")
-            else:
-                print_keys(scene_mod.SCHEMA)
-            return 0
-        if args.command == "yade":
-            from sphdem.yade.user_script import run_user_script
-            return run_user_script(args.script, args.scene, args.out, args.threads, args.timeout)
-        if args.command == "xdmf":
-            from sphdem.liquid.xdmf import write_xdmf
-            for path in args.results:
-                if not path.is_file():
-                    print(f"sphdem: error: results: no such file {path}", file=sys.stderr)
-                    return 2
-                for view in write_xdmf(path):
-                    print(view)
-            return 0
-        if args.command == "check":
-            from sphdem.liquid.preflight import preflight
-            scene = scene_mod.load(args.scene)
-            summary = preflight(scene)  # every check a run makes before its first step
-            print(json.dumps(scene, indent=2))
-            print(f"sphdem: {args.scene}: ok: {summary}", file=sys.stderr)
-            return 0
-        if args.command == "calibrate":
-            from sphdem.calibration import main as calibrate
-            return calibrate(args.full, args.only, args.darcy_target, args.law)
-        if args.command == "coupled":
-            from sphdem.dem_backends import backend
-            return backend(args.dem).run_coupled(args.scene, args.out, overrides_from(args.set), args.ranks,
-                                                 args.timeout, args.restart)
-        if args.command == "study":
-            from sphdem.study import run_study
-            return run_study(args.study_dir, args.size, args.jobs, overrides_from(args.set), args.timeout, args.dem,
-                             args.cases.split(",") if args.cases else None, args.until)
-        if args.command == "mixer":
-            from sphdem.mixer_experiment import run_mixer
-            try:
-                return run_mixer(args.scene, args.out, overrides_from(args.set), args.timeout, not args.no_plots,
-                                 dem=args.dem, ranks=args.ranks, restart=args.restart)
-            except RuntimeError as err:  # the fill failed; YADE printed why above
-                print(f"sphdem: error: {err}", file=sys.stderr)
-                return 3
-        if args.command == "demo":
-            from sphdem.analysis.dam_break import run_and_report
-            return run_and_report(DEMO_SCENE, args.out)
-        scene = scene_mod.load(args.scene, overrides_from(args.set))
-        result = run_scene(scene, args.out, quiet=args.quiet, restart=args.restart)
-    except _core.ParameterError as err:
+        return run_mixer(args.scene, args.out, overrides_from(args.set), args.timeout, not args.no_plots,
+                         dem=args.dem, ranks=args.ranks, restart=args.restart)
+    except RuntimeError as err:  # the fill failed; YADE printed why above
+        print(f"sphdem: error: {err}", file=sys.stderr)
+        return 3
+
+
+def _demo(args) -> int:
+    from sphdem.verification import dam_break_demo
+    return dam_break_demo(DEMO_SCENE, args.out)
+
+
+def _run(args) -> int:
+    scene = scene_mod.load(args.scene, overrides_from(args.set))
+    result = run_scene(scene, args.out, quiet=args.quiet, restart=args.restart)
+    return 0 if result["status"] == "completed" else 3
+
+
+COMMANDS = {"run": _run, "demo": _demo, "coupled": _coupled, "mixer": _mixer, "study": _study,
+            "calibrate": _calibrate, "check": _check, "yade": _yade, "xdmf": _xdmf, "keys": _keys}
+
+
+def main(argv=None) -> int:
+    from_command_line = argv is None
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["liggghts"]:  # its own arguments, like the stock LIGGGHTS binary
+        if from_command_line and "OMP_WAIT_POLICY" not in os.environ:
+            # OpenMP reads it when it loads (already done): without PASSIVE, threads that spin while LIGGGHTS
+            # steps made a tiny mixer 40x slower on a busy 2-core machine. Start again with it set.
+            os.execve(sys.executable, [sys.executable, "-m", "sphdem", *argv],
+                      {**os.environ, "OMP_WAIT_POLICY": "PASSIVE"})
+        from sphdem.liggghts.frontend import main as liggghts_main
+        return liggghts_main(argv[1:])
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except _core.ParameterError as err:  # a scene or parameter the run refuses: the message names it
         print(f"sphdem: error: {err}", file=sys.stderr)
         return 2
-    return 0 if result["status"] == "completed" else 3

@@ -194,13 +194,29 @@ def dam_break_front(spacing: float, t_end: float, workdir: Path, plot: bool = Tr
             **_cost(result)}
 
 
-def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] | tuple = (), block: bool = True,
+def dam_break_demo(scene_path: Path, out_h5: Path) -> int:
+    """`sphdem demo`: runs the dam break, writes HDF5, a front plot against Martin & Moyce and a JSON summary."""
+    scene = scene_mod.load(scene_path)
+    result = run_scene(scene, out_h5)
+    if result["status"] != "completed":
+        return 3
+    out_h5 = Path(out_h5)
+    summary = dam_break.report(out_h5, scene, out_h5.with_suffix(".front.png"))
+    summary["run"] = dict(result)
+    out_h5.with_suffix(".summary.json").write_text(json.dumps(summary, indent=1))
+    print(f"[sphdem] front vs Martin & Moyce: max |dZ|/Z = {100 * summary['max_abs_relative_error']:.1f} % "
+          f"over T <= {max(summary['T']):.2f}; plot {summary['plot']}")
+    return 0
+
+
+def u_tube(workdir: Path, scene_file: str = "scene_short.json", overrides: dict | None = None, block: bool = True,
            plot: bool = True, timeout_s: float | None = None, control: str | Path | None = None,
            dem: str = "yade", **fit_args) -> dict:
     """U-tube through a porous block (paper sec 3.2): runs studies/u_tube/<scene_file> coupled with YADE
     (sphdem.yade.coupled_run.run_coupled_scene) and returns the eq 27-29 fit of sphdem.analysis.u_tube
     (rate, R^2, window, K, permeability k, C of eq 29, or the envelope fit when the tube oscillates)
-    with the wall time. `sets` are --set overrides ('coupling.darcy_constant=1e-2'). block=False is the
+    with the wall time. `overrides`: scene keys ({'coupling.darcy_constant': 1e-2}), also named in the output
+    file's name. block=False is the
     control without the porous block: the solids are removed and the scene runs through `sphdem run`
     (no YADE), the liquid filling the block's place. `control`: the HDF5 of such a control run; its
     manometer frequency then corrects the eq 27 K for inertia (`inertia_corrected`), or, for an
@@ -210,24 +226,23 @@ def u_tube(workdir: Path, scene_file: str = "scene_short.json", sets: list[str] 
 
     from sphdem.analysis import u_tube as analysis
     from sphdem.dem_backends import backend
-    from sphdem.scene import overrides_from
 
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     scene_path = STUDIES / "u_tube" / scene_file
-    sets = list(sets)
+    overrides = dict(overrides or {})
     tag = Path(scene_file).stem + ("" if block else "_no_block") + backend(dem).result_suffix + "".join(
-        "_" + s.replace("=", "-").replace("/", "_") for s in sets)
+        f"_{key}-{value}".replace("/", "_") for key, value in overrides.items())
     out = workdir / f"{tag}.h5"
     start = wallclock.perf_counter()
     if block:
-        code = backend(dem).run_coupled(scene_path, out, overrides_from(sets), 1, timeout_s, False)
+        code = backend(dem).run_coupled(scene_path, out, overrides, 1, timeout_s, False)
         status = "completed" if code == 0 else f"exit code {code}"
     else:
-        scene = scene_mod.load(scene_path, {**overrides_from(sets), "solids.lattices": [], "solids.spheres": []})
+        scene = scene_mod.load(scene_path, {**overrides, "solids.lattices": [], "solids.spheres": []})
         status = run_scene(scene, out, quiet=True)["status"]
     wall = wallclock.perf_counter() - start
-    summary = {"case": "u_tube", "scene": scene_file, "sets": sets, "block": block, "status": status,
+    summary = {"case": "u_tube", "scene": scene_file, "overrides": overrides, "block": block, "status": status,
                "wall_time_s": wall, "output": str(out)}
     if not out.exists():
         return summary

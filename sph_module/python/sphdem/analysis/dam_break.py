@@ -86,21 +86,3 @@ def report(h5_path, scene: dict, out_png=None) -> dict:
         plot({f"sphdem, dx = {dx * 1000:g} mm": hist}, out_png)
         result["plot"] = str(out_png)
     return result
-
-
-def run_and_report(scene_path, out_h5) -> int:
-    """The README's main job for now: runs the dam break, writes HDF5, a front plot and a JSON summary."""
-    from sphdem import scene as scene_mod
-    from sphdem.liquid.run import run_scene
-
-    scene = scene_mod.load(scene_path)
-    result = run_scene(scene, out_h5)
-    if result["status"] != "completed":
-        return 3
-    out_h5 = Path(out_h5)
-    summary = report(out_h5, scene, out_h5.with_suffix(".front.png"))
-    summary["run"] = dict(result)
-    out_h5.with_suffix(".summary.json").write_text(json.dumps(summary, indent=1))
-    print(f"[sphdem] front vs Martin & Moyce: max |dZ|/Z = {100 * summary['max_abs_relative_error']:.1f} % "
-          f"over T <= {max(summary['T']):.2f}; plot {summary['plot']}")
-    return 0

@@ -13,11 +13,12 @@ import numpy as np
 
 from sphdem import _core
 from sphdem.liquid.fill_mass import ring_fill_masses
+from sphdem.liquid.wall_particles import dummy_particles, ring_fill
 from sphdem.scene import SceneError
+from sphdem.scene.schema import PAIR_TERM_PARAMETERS
 from sphdem.scene.solids import sphere_list
 from sphdem.scene.solids_check import check_solids
 from sphdem.scene.wall_distance import box_outside_distance, signed_distances  # noqa: F401 (used here and re-exported)
-from sphdem.liquid.wall_particles import dummy_particles, ring_fill
 
 FLUID, BOUNDARY, SLIDING_BOUNDARY = 0, 1, 2  # ParticleKind (particle_arrays.hpp)
 
@@ -340,7 +341,8 @@ def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.Simulatio
     f.sound_speed = liq["sound_speed"]
     f.kinematic_viscosity = liq["kinematic_viscosity"]
     f.smoothing_length = particles["smoothing_length"]
-    f.artificial_viscosity = liq["artificial_viscosity"]
+    for parameter in PAIR_TERM_PARAMETERS:  # the optional pair terms' parameters, by their table
+        setattr(f, parameter["name"], liq[parameter["name"]])
     f.clamp_negative_pressure = liq["clamp_negative_pressure"]
     cfg.fluid = f
 

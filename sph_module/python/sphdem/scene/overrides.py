@@ -19,7 +19,7 @@ def overrides_from(pairs: list[str]) -> dict:
     out = {}
     for pair in pairs:
         if "=" not in pair:
-            raise SystemExit(f"--set expects key=value, got {pair!r}")
+            raise SceneError(f"--set expects KEY=VALUE (a dotted scene key), got {pair!r}")
         key, text = pair.split("=", 1)
         try:
             out[key] = json.loads(text)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from sphdem import _core
 from sphdem.scene.values import REQUIRED, SceneError
 from sphdem.scene.values import fill_section as _fill, number as _number, vector3 as _vector
 
@@ -23,7 +24,6 @@ SCHEMA = {
         "kinematic_viscosity": (REQUIRED, "nu [m^2/s] (dynamic viscosity = rho0 nu)"),
         "particle_spacing": (REQUIRED, "initial lattice spacing dx [m]"),
         "smoothing_length_factor": (1.3, "h = factor x dx; kernel support is 2h"),
-        "artificial_viscosity": (0.0, "Monaghan alpha [-]; 0 = off"),
         "viscosity_solver": ("explicit", "'explicit' (step held below 0.125 h^2/nu and the drag bound) or 'implicit' "
                                          "(backward-Euler viscosity and SPH-DEM drag: the step follows the acoustic limit)"),
         "implicit_tolerance": (1e-8, "relative residual of the implicit viscosity solve"),
@@ -133,6 +133,14 @@ SCHEMA = {
     },
 }
 
+# The optional pair terms' parameters (liquid.<name>) are the engine's own table (kPairTermParameters in
+# fluid_model.hpp): their key, default, unit, lower limit and description come from there, so a new
+# term adds no line to this file (docs/architecture.md, "How to add a term").
+PAIR_TERM_PARAMETERS = _core.FluidModel.pair_term_parameters()
+for _parameter in PAIR_TERM_PARAMETERS:
+    SCHEMA["liquid"][_parameter["name"]] = (_parameter["default"],
+                                            f"{_parameter['description']} [{_parameter['unit']}]")
+
 
 def _shape(entry: dict, path: str, shapes: dict, optional=("name",)) -> tuple[str, dict]:
     """A region or wall entry holds exactly one shape key (plus, for walls, 'name' and 'velocity')."""
@@ -225,9 +233,25 @@ def _cylinder(spec: dict, p: str, with_length: bool) -> dict:
 
 
 def validate(raw: dict) -> dict:
-    """Returns the scene with defaults filled in and every value checked."""
+    """Returns the scene with defaults filled in and every value checked, section by section (each check
+    names the key and the rule it broke)."""
     s = _fill(raw, SCHEMA, "")
     liq = s["liquid"]
+    _check_liquid(liq)
+    s["walls"] = _check_walls(s["walls"])
+    _check_wall_model(s["wall_model"], s["walls"], liq)
+    _check_domain(s["domain"], liq["particle_spacing"])
+    _check_time_and_output(s)
+    _check_solids(s["solids"])
+    if s["liquid"]["density"]["method"] == "continuity" and has_solids(s):
+        raise SceneError("scene key 'liquid.density.method' = 'continuity': not available with solids (the coupling's "
+                         "eq 15 adds the solids' volume to a summed density); use 'summation' in coupled scenes")
+    _check_coupling_and_dem(s["coupling"], s["dem"])
+    _check_stability(s["stability"])
+    return s
+
+
+def _check_liquid(liq: dict) -> None:
     for key, unit in [("rest_density", "kg/m^3"), ("sound_speed", "m/s"),
                       ("kinematic_viscosity", "m^2/s"), ("particle_spacing", "m"),
                       ("smoothing_length_factor", "")]:
@@ -239,7 +263,9 @@ def validate(raw: dict) -> dict:
     liq["implicit_tolerance"] = _number(liq["implicit_tolerance"], "liquid.implicit_tolerance", positive=True)
     if liq["implicit_tolerance"] >= 1e-2:
         raise SceneError(f"scene key 'liquid.implicit_tolerance' = {liq['implicit_tolerance']}: must be < 1e-2")
-    liq["artificial_viscosity"] = _number(liq["artificial_viscosity"], "liquid.artificial_viscosity", nonnegative=True)
+    for parameter in PAIR_TERM_PARAMETERS:
+        name = parameter["name"]
+        liq[name] = _number(liq[name], f"liquid.{name}", minimum=parameter["minimum"], unit=parameter["unit"])
     sh = liq["shifting"]
     if not isinstance(sh["enabled"], bool):
         raise SceneError(f"scene key 'liquid.shifting.enabled' = {sh['enabled']!r}: must be true or false")
@@ -275,10 +301,12 @@ def validate(raw: dict) -> dict:
         regions.append({kind: spec})
     liq["regions"] = regions
 
+
+def _check_walls(entries) -> list:
     walls = []
-    if not isinstance(s["walls"], list):
+    if not isinstance(entries, list):
         raise SceneError("scene key 'walls' must be a list")
-    for k, entry in enumerate(s["walls"]):
+    for k, entry in enumerate(entries):
         kind, spec = _shape(entry, f"walls[{k}]", WALL_SHAPES, optional=("name", "velocity", "rotation"))
         p = f"walls[{k}].{kind}"
         name = str(entry.get("name", f"{kind}{k}"))
@@ -298,9 +326,10 @@ def validate(raw: dict) -> dict:
                                  f"may rotate (this one is a {kind}{' with a velocity' if 'velocity' in wall else ''})")
             wall["rotation"] = _rotation(entry["rotation"], f"walls[{k}].rotation")
         walls.append(wall)
-    s["walls"] = walls
+    return walls
 
-    wm = s["wall_model"]
+
+def _check_wall_model(wm: dict, walls: list, liq: dict) -> None:
     if wm["type"] not in ("dummy_particles", "spring_dashpot"):
         raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: must be 'dummy_particles' or 'spring_dashpot'")
     rotating = [w["name"] for w in walls if "rotation" in w]
@@ -322,11 +351,11 @@ def validate(raw: dict) -> dict:
     if wm["restitution"] > 1:
         raise SceneError(f"scene key 'wall_model.restitution' = {wm['restitution']}: must be in (0, 1]")
 
-    dom = s["domain"]
+
+def _check_domain(dom: dict, dx: float) -> None:
     dom["lo"], dom["hi"] = _vector(dom["lo"], "domain.lo"), _vector(dom["hi"], "domain.hi")
     if not (isinstance(dom["periodic"], list) and len(dom["periodic"]) == 3 and all(isinstance(b, bool) for b in dom["periodic"])):
         raise SceneError("scene key 'domain.periodic' must be a list of 3 booleans")
-    dx = liq["particle_spacing"]
     for a in range(3):
         length = dom["hi"][a] - dom["lo"][a]
         if length <= 0:
@@ -335,6 +364,8 @@ def validate(raw: dict) -> dict:
             raise SceneError(f"periodic axis {a}: domain length {length} m must be a multiple of "
                              f"liquid.particle_spacing = {dx} m")
 
+
+def _check_time_and_output(s: dict) -> None:
     s["gravity"] = _vector(s["gravity"], "gravity")
     s["body_force"] = _vector(s["body_force"], "body_force")
     t = s["time"]
@@ -356,7 +387,9 @@ def validate(raw: dict) -> dict:
     out["series_interval"] = _number(out["series_interval"], "output.series_interval", positive=True, unit="s")
     out["snapshot_interval"] = _number(out["snapshot_interval"], "output.snapshot_interval", nonnegative=True, unit="s")
     out["checkpoint_interval"] = _number(out["checkpoint_interval"], "output.checkpoint_interval", nonnegative=True, unit="s")
-    sol = s["solids"]
+
+
+def _check_solids(sol: dict) -> None:
     sol["density"] = _number(sol["density"], "solids.density", positive=True, unit="kg/m^3")
     sol["release_time"] = _number(sol["release_time"], "solids.release_time", nonnegative=True, unit="s")
     for k, sphere in enumerate(sol["spheres"]):
@@ -374,10 +407,9 @@ def validate(raw: dict) -> dict:
             raise SceneError(f"scene key '{p}.radius' = {lat['radius']}: must be <= spacing/2 = {lat['spacing'] / 2} "
                              "(lattice spheres must not overlap)")
         sol["lattices"][k] = lat
-    if s["liquid"]["density"]["method"] == "continuity" and has_solids(s):
-        raise SceneError("scene key 'liquid.density.method' = 'continuity': not available with solids (the coupling's "
-                         "eq 15 adds the solids' volume to a summed density); use 'summation' in coupled scenes")
-    cp = s["coupling"]
+
+
+def _check_coupling_and_dem(cp: dict, dem: dict) -> None:
     if cp["drag_law"] not in ("kozeny_carman", "paper"):
         raise SceneError(f"scene key 'coupling.drag_law' = {cp['drag_law']!r}: must be 'kozeny_carman' or 'paper'")
     if cp["sphere_model"] is None:
@@ -389,16 +421,17 @@ def validate(raw: dict) -> dict:
             cp[key] = _number(cp[key], f"coupling.{key}", nonnegative=True)
     if not isinstance(cp["reach_update_steps"], int) or cp["reach_update_steps"] < 0:
         raise SceneError(f"scene key 'coupling.reach_update_steps' = {cp['reach_update_steps']!r}: must be an integer >= 0")
-    if s["dem"]["dt"] is not None:
-        s["dem"]["dt"] = _number(s["dem"]["dt"], "dem.dt", positive=True, unit="s")
-    if not isinstance(s["dem"]["threads"], int) or s["dem"]["threads"] < 1:
-        raise SceneError(f"scene key 'dem.threads' = {s['dem']['threads']!r}: must be an integer >= 1")
-    st = s["stability"]
+    if dem["dt"] is not None:
+        dem["dt"] = _number(dem["dt"], "dem.dt", positive=True, unit="s")
+    if not isinstance(dem["threads"], int) or dem["threads"] < 1:
+        raise SceneError(f"scene key 'dem.threads' = {dem['threads']!r}: must be an integer >= 1")
+
+
+def _check_stability(st: dict) -> None:
     st["max_density_ratio"] = _number(st["max_density_ratio"], "stability.max_density_ratio", positive=True)
     if st["max_density_ratio"] <= 1:
         raise SceneError("scene key 'stability.max_density_ratio' must be > 1")
     st["max_mach"] = _number(st["max_mach"], "stability.max_mach", positive=True)
-    return s
 
 
 def has_solids(scene: dict) -> bool:

@@ -1,5 +1,5 @@
-"""The rules every scene value is checked by, shared by the scene schema (sphdem.scene) and the sections
-that extend it (the mixer's, sphdem/scene/mixer_section.py), so neither imports the other for them:
+"""The rules every scene value is checked by, shared by the scene schema (schema.py) and the sections
+that extend it (the mixer's, mixer_section.py), so neither imports the other for them:
 a section filled from its schema (unknown keys refused, required keys demanded, defaults copied), finite
 numbers with their limits and unit, and 3-vectors. Each error names the key path and the rule."""
 from __future__ import annotations
@@ -54,11 +54,16 @@ def vector3(value, path: str) -> list[float]:
     return vec
 
 
-def number(value, path: str, *, positive=False, nonnegative=False, unit="") -> float:
+def number(value, path: str, *, positive=False, nonnegative=False, minimum=None, unit="") -> float:
+    """A finite number; `positive`: > 0, `nonnegative`: >= 0, `minimum`: >= minimum. `unit` is named in the
+    error ('-' for a dimensionless value names none)."""
+    unit = "" if unit == "-" else unit
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SceneError(f"scene key '{path}' must be a finite number {unit}, got {value!r}")
     if positive and not value > 0:
         raise SceneError(f"scene key '{path}' = {value}: must be > 0 {unit}")
     if nonnegative and not value >= 0:
         raise SceneError(f"scene key '{path}' = {value}: must be >= 0 {unit}")
+    if minimum is not None and not value >= minimum:
+        raise SceneError(f"scene key '{path}' = {value}: must be >= {minimum:g} {unit}")
     return float(value)
