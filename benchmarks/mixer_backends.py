@@ -53,11 +53,14 @@ def split(out: Path, dem: str) -> dict:
         stages = ast.literal_eval(str(f.attrs.get("stage_seconds", "{}")))
         liquid_steps = int(f.attrs.get("steps", 0))
         wall = float(f.attrs.get("wall_time_s", float("nan")))
+        # The result's own /timings (the same parts for every backend, as the liquid's side measures them:
+        # liquid, coupling, recording, Python glue, DEM + exchange + waits), kept beside the split below.
+        timings = {k: float(v) for k, v in f["timings"].attrs.items()} if "timings" in f else {}
     if dem == "liggghts":
         steps = stats["steps"]
         return {"steps": steps, "ms_per_step": 1e3 * stats["wall_seconds"] / steps,
                 "dem_ms": 1e3 * stats["dem_seconds"] / steps, "liquid_ms": 1e3 * stats["liquid_seconds"] / steps,
-                "exchange_ms": 1e3 * stats["exchange_seconds"] / steps}
+                "exchange_ms": 1e3 * stats["exchange_seconds"] / steps, "timings": timings}
     steps = stats["steps"]
     eng = stats["engine_seconds"]
     foam = sum(v for k, v in eng.items() if "Foam" in k or k == "fc")
@@ -65,7 +68,7 @@ def split(out: Path, dem: str) -> dict:
     return {"steps": steps, "ms_per_step": 1e3 * stats["wall_seconds"] / steps,
             "dem_ms": 1e3 * (sum(eng.values()) - foam) / steps, "liquid_ms": 1e3 * liquid / steps,
             "exchange_ms": 1e3 * max(0.0, foam - liquid) / steps, "liquid_steps": liquid_steps,
-            "fluid_wall_s": wall}
+            "fluid_wall_s": wall, "timings": timings}
 
 
 def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, work: Path) -> dict:
