@@ -4,7 +4,6 @@
 #   Started by `python3 -m sphdem coupled SCENE.json` (never by hand: it needs the fluid peer).
 #   Arguments: SCENE.json [--set key=value ...] (the same overrides the fluid side got)
 #   Environment: SPHDEM_FLUID_OUT (the result file), SPHDEM_RESTART_DEM (a save to continue from)
-import json
 import math
 import os
 import sys
