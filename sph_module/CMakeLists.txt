@@ -12,6 +12,7 @@ add_library(sphdem_core STATIC
   src/fluid_model.cpp
   src/implicit_viscosity.cpp
   src/particle_shifting.cpp
+  src/triangle_mesh.cpp
 )
 target_include_directories(sphdem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -66,10 +66,10 @@ def test_the_paddle_stirs_the_liquid_its_way(stirred):
     assert 0.4 < np.mean(share[-4:]) < 0.8
 
 
-def test_only_a_box_with_spring_dashpot_walls_may_rotate():
+def test_only_a_box_or_mesh_with_spring_dashpot_walls_may_rotate():
     with pytest.raises(SceneError, match="needs 'spring_dashpot'"):
         load_scene("rotating_paddle", wall_model__type="dummy_particles")
-    with pytest.raises(SceneError, match="only a box_outside wall without a velocity may rotate"):
+    with pytest.raises(SceneError, match="only a box_outside or mesh wall without a velocity may rotate"):
         load_scene("rotating_paddle", walls=[{"plane": {"point": [0, 0, 0], "normal": [0, 0, 1]},
                                               "rotation": {"centre": [0, 0, 0], "omega": 1.0}}])
 

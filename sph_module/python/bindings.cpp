@@ -85,14 +85,16 @@ PYBIND11_MODULE(_core, m) {
   py::enum_<WallPrimitive::Shape>(wall, "Shape")
       .value("plane", WallPrimitive::Shape::plane)
       .value("cylinder_inside", WallPrimitive::Shape::cylinder_inside)
-      .value("box_outside", WallPrimitive::Shape::box_outside);
+      .value("box_outside", WallPrimitive::Shape::box_outside)
+      .value("mesh", WallPrimitive::Shape::mesh);
   wall.def(py::init<>())
       .def_readwrite("shape", &WallPrimitive::shape)
       .def_readwrite("point", &WallPrimitive::point)
       .def_readwrite("normal", &WallPrimitive::normal)
       .def_readwrite("radius", &WallPrimitive::radius)
       .def_readwrite("half_size", &WallPrimitive::half_size, "box: half extents along its axes [m]")
-      .def_readwrite("axes", &WallPrimitive::axes, "box: its axes as matrix columns")
+      .def_readwrite("axes", &WallPrimitive::axes, "box, mesh: its axes as matrix columns")
+      .def_readwrite("mesh", &WallPrimitive::mesh, "mesh: the TriangleMesh (in its own frame)")
       .def_readwrite("velocity", &WallPrimitive::velocity, "[m/s]")
       .def_readwrite("angular_velocity", &WallPrimitive::angular_velocity, "[rad/s] about rotation_centre")
       .def_readwrite("rotation_centre", &WallPrimitive::rotation_centre, "[m]")
@@ -101,6 +103,57 @@ PYBIND11_MODULE(_core, m) {
       .def("signed_distance", [](const WallPrimitive& w, const Eigen::Vector3d& x) {
         Eigen::Vector3d n;
         return w.signed_distance(x, n);
+      });
+
+  py::class_<TriangleMesh, std::shared_ptr<TriangleMesh>>(m, "TriangleMesh",
+      "A triangle mesh wall surface; the liquid is on the side its triangles face (counter-clockwise seen "
+      "from the liquid)")
+      .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> vertices,
+                       py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> triangles) {
+             if (vertices.ndim() != 2 || vertices.shape(1) != 3)
+               throw ParameterError("mesh vertices must be an (n, 3) array [m]");
+             if (triangles.ndim() != 2 || triangles.shape(1) != 3)
+               throw ParameterError("mesh triangles must be an (m, 3) array of vertex indices");
+             return std::make_shared<TriangleMesh>(
+                 std::vector<double>(vertices.data(), vertices.data() + vertices.size()),
+                 std::vector<std::int32_t>(triangles.data(), triangles.data() + triangles.size()));
+           }),
+           py::arg("vertices"), py::arg("triangles"))
+      .def("signed_distances", [](const TriangleMesh& mesh, py::array_t<double, py::array::c_style | py::array::forcecast> points,
+                                  double max_distance) {
+             if (points.ndim() != 2 || points.shape(1) != 3) throw ParameterError("points must be an (n, 3) array [m]");
+             const auto n = std::size_t(points.shape(0));
+             py::array_t<double> out(static_cast<py::ssize_t>(n));
+             const double* x = points.data();
+             double* d = out.mutable_data();
+             {
+               py::gil_scoped_release release;
+#pragma omp parallel for schedule(dynamic, 64)
+               for (std::size_t i = 0; i < n; ++i) {
+                 Eigen::Vector3d normal;
+                 d[i] = mesh.signed_distance(Eigen::Vector3d(x[3 * i], x[3 * i + 1], x[3 * i + 2]), normal, max_distance);
+               }
+             }
+             return out;
+           },
+           py::arg("points"), py::arg("max_distance") = std::numeric_limits<double>::infinity(),
+           "signed distances [m] (> 0 on the liquid side); beyond max_distance a closed mesh gives +-max_distance")
+      .def("contacts", [](const TriangleMesh& mesh, const Eigen::Vector3d& x, double radius) {
+             TriangleMesh::Contact touch[8];
+             const int n = mesh.contacts(x, radius, touch, 8);
+             py::list out;
+             for (int c = 0; c < n; ++c) out.append(py::make_tuple(touch[c].gap, Eigen::Vector3d(touch[c].normal)));
+             return out;
+           },
+           py::arg("x"), py::arg("radius"),
+           "the separate touches of the surface within radius of x: (gap [m], unit normal into the liquid), "
+           "as the spring-dashpot wall law sees them")
+      .def_property_readonly("triangle_count", &TriangleMesh::triangle_count)
+      .def_property_readonly("closed", &TriangleMesh::closed)
+      .def_property_readonly("enclosed_volume", &TriangleMesh::enclosed_volume, "[m^3], > 0 when the triangles face outwards")
+      .def_property_readonly("cell_width", &TriangleMesh::cell_width, "[m]")
+      .def_property_readonly("bounds", [](const TriangleMesh& mesh) {
+        return std::make_pair(Eigen::Vector3d(mesh.bounds().min()), Eigen::Vector3d(mesh.bounds().max()));
       });
 
   py::class_<WallContactLaw>(m, "WallContactLaw")

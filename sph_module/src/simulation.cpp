@@ -74,7 +74,7 @@ void Simulation::validate() const {
     const Eigen::Vector3d xi(x[0], x[1], x[2]);
     Eigen::Vector3d n;
     for (std::size_t w = 0; w < c.walls.size(); ++w)
-      if (c.walls[w].signed_distance(xi, n) < 0.0) {
+      if (c.walls[w].signed_distance(xi, n, c.fluid.smoothing_length) < 0.0) {  // only the side matters
         std::ostringstream os;
         os << "(" << x[0] << ", " << x[1] << ", " << x[2] << ") m";
         throw_parameter("position of liquid particle " + std::to_string(p.id[i]), os.str(),

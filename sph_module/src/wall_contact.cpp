@@ -9,12 +9,16 @@ namespace sphdem {
 double WallContactLaw::contact_time(double mass) const { return M_PI * std::sqrt(mass / stiffness); }
 
 // Can any point of the box come closer than `reach` to the wall? Exact for planes and cylinders (their
-// signed distance is linear or concave over the box, so its minimum sits at a corner); for box walls
-// conservative (the wall box's bounding sphere).
+// signed distance is linear or concave over the box, so its minimum sits at a corner); for box and mesh
+// walls conservative (their bounding sphere).
 bool wall_within_reach(const WallPrimitive& wall, const Eigen::AlignedBox3d& box, double reach) {
   if (box.isEmpty()) return false;
   if (wall.shape == WallPrimitive::Shape::box_outside)
     return box.exteriorDistance(wall.point) - wall.half_size.norm() < reach;
+  if (wall.shape == WallPrimitive::Shape::mesh) {
+    const Eigen::AlignedBox3d& own = wall.mesh->bounds();
+    return box.exteriorDistance(Eigen::Vector3d(wall.point + wall.axes * own.center())) - 0.5 * own.diagonal().norm() < reach;
+  }
   Eigen::Vector3d normal;
   for (int c = 0; c < 8; ++c)
     if (wall.signed_distance(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)), normal) < reach)
@@ -48,15 +52,28 @@ void add_wall_contact_forces(const ParticleArrays& p, const std::vector<WallPrim
     const Eigen::Vector3d xi(p.position[3 * i], p.position[3 * i + 1], p.position[3 * i + 2]);
     const Eigen::Vector3d ui(uvis[3 * i], uvis[3 * i + 1], uvis[3 * i + 2]);
     Eigen::Vector3d normal;
-    for (const WallPrimitive& wall : near) {
-      const double gap = wall.signed_distance(xi, normal);
-      if (gap >= law.contact_radius) continue;
+    auto push = [&](const WallPrimitive& wall, double gap) {
       const double overlap = law.contact_radius - gap;
       const double approach = (ui - wall.velocity_at(xi)).dot(normal);
       const double force = law.stiffness * overlap - law.damping * approach;
-      if (force <= 0.0) continue;  // a wall pushes, it never pulls
+      if (force <= 0.0) return;  // a wall pushes, it never pulls
       const double a = force / p.mass[i];
       for (int k = 0; k < 3; ++k) acc[3 * i + k] += a * normal[k];
+    };
+    for (const WallPrimitive& wall : near) {
+      if (wall.shape == WallPrimitive::Shape::mesh) {
+        // A mesh touches a particle once per face it is near (TriangleMesh::contacts): in a corner,
+        // like the planes it stands for, not once along the corner's diagonal.
+        TriangleMesh::Contact touch[8];
+        const int touches = wall.mesh->contacts(wall.axes.transpose() * (xi - wall.point), law.contact_radius, touch, 8);
+        for (int c = 0; c < touches; ++c) {
+          normal = wall.axes * touch[c].normal;
+          push(wall, touch[c].gap);
+        }
+        continue;
+      }
+      const double gap = wall.signed_distance(xi, normal);
+      if (gap < law.contact_radius) push(wall, gap);
     }
   }
 }

@@ -5,19 +5,27 @@
 #include <Eigen/Geometry>  // unitOrthogonal
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <string>
+
+#include "sphdem/triangle_mesh.hpp"
 
 namespace sphdem {
 
 struct WallPrimitive {
   // box_outside: a solid box (obstacle, e.g. a mixer blade plate); the liquid stays outside it.
-  enum class Shape { plane, cylinder_inside, box_outside };
+  // mesh: a triangle mesh (triangle_mesh.hpp), placed by `point` (its origin) and `axes` (its rotation).
+  enum class Shape { plane, cylinder_inside, box_outside, mesh };
   Shape shape = Shape::plane;
-  Eigen::Vector3d point{0, 0, 0};   // plane: a point on it; cylinder: a point on the axis; box: its centre [m]
+  Eigen::Vector3d point{0, 0, 0};   // plane: a point on it; cylinder: a point on the axis; box: its centre;
+                                    // mesh: where its own origin is [m]
   Eigen::Vector3d normal{0, 0, 1};  // plane: unit normal into the liquid; cylinder: unit axis
   double radius = 0.0;              // cylinder radius [m]
   Eigen::Vector3d half_size{0, 0, 0};  // box: half extents along its own axes [m]
-  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // box: its axes as columns (orthonormal)
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // box, mesh: its axes as columns (orthonormal)
+  // mesh: shared, so the copies a step makes of its walls do not copy the triangles.
+  std::shared_ptr<TriangleMesh> mesh;  // (not const: pybind11 holds it as shared_ptr<TriangleMesh>; it has no mutators)
   // Rigid motion of the surface: velocity at x = velocity + angular_velocity x (x - rotation_centre).
   // The pose itself is moved by whoever drives the wall (Simulation::set_wall); this is what the
   // contact law sees as the wall's velocity.
@@ -31,12 +39,21 @@ struct WallPrimitive {
   }
 
   // Signed distance of x from the surface [m] and the unit normal into the liquid at the closest point.
-  double signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal) const {
+  // max_distance: how far the distance must be exact (only a mesh uses it: farther, it gives the side;
+  // triangle_mesh.hpp).
+  double signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal,
+                         double max_distance = std::numeric_limits<double>::infinity()) const {
     if (shape == Shape::plane) {
       inward_normal = normal;
       return (x - point).dot(normal);
     }
     if (shape == Shape::box_outside) return box_outside_distance(x, inward_normal);
+    if (shape == Shape::mesh) {
+      Eigen::Vector3d local_normal;
+      const double d = mesh->signed_distance(axes.transpose() * (x - point), local_normal, max_distance);
+      inward_normal = axes * local_normal;
+      return d;
+    }
     const Eigen::Vector3d rel = x - point;
     const Eigen::Vector3d radial = rel - rel.dot(normal) * normal;
     const double r = radial.norm();

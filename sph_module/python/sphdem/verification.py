@@ -173,6 +173,7 @@ def hydrostatic(spacing: float, t_end: float, workdir: Path, overrides: dict | N
     return {"case": "hydrostatic", "spacing": spacing, "t_end": t_end, "status": result["status"],
             "density_method": scene["liquid"]["density"]["method"],
             "probe_error_max": float(probe_error.max()), "particle_error_max": float(particle_error.max()),
+            "probe_z": z.tolist(), "probe_pressure": p.tolist(),
             "max_speed": float(np.linalg.norm(last["velocity"], axis=1).max()),
             "speed_scale_sqrt_gH": math.sqrt(g * H), **_cost(result)}
 

@@ -6,6 +6,7 @@ layer. Dummy wall particles continue the same lattice behind the walls.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 
@@ -15,6 +16,7 @@ from sphdem import _core
 from sphdem.liquid.fill_mass import ring_fill_masses
 from sphdem.liquid.wall_particles import dummy_particles, ring_fill
 from sphdem.scene import SceneError
+from sphdem.scene.mesh_file import engine_mesh
 from sphdem.scene.schema import PAIR_TERM_PARAMETERS
 from sphdem.scene.solids import sphere_list
 from sphdem.scene.solids_check import check_solids
@@ -45,6 +47,9 @@ def wall_primitive(wall: dict) -> _core.WallPrimitive:
         w.shape = _core.WallPrimitive.Shape.box_outside
         w.point = 0.5 * (lo + hi)
         w.half_size = 0.5 * (hi - lo)
+    elif "mesh" in wall:  # its vertices are in scene coordinates: its own frame is the scene's
+        w.shape = _core.WallPrimitive.Shape.mesh
+        w.mesh = engine_mesh(wall["mesh"])
     else:
         w.shape = _core.WallPrimitive.Shape.cylinder_inside
         w.point = np.array(wall["cylinder"]["center"])
@@ -254,9 +259,12 @@ def make_particles(scene: dict) -> dict:
             ring_flags.append(np.ones(np.count_nonzero(keep), bool))
     liquid = np.concatenate(pieces)
     is_ring = np.concatenate(ring_flags)
+    # Where the fill needs exact wall distances: the dummy layers and dx/2 in front (mesh walls give only
+    # the side farther away, which is all the fill asks there).
+    distances = functools.partial(signed_distances, exact_within=(scene["wall_model"]["layers"] + 2) * dx)
     if walls:
         # A lattice point closer than dx/2 to a wall would overlap it; keep the liquid fully inside.
-        inside = np.all(signed_distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)
+        inside = np.all(distances(liquid, walls) >= 0.5 * dx * (1 - 1e-6), axis=1)
         liquid, is_ring = liquid[inside], is_ring[inside]
     for k, region in enumerate(liq["regions"]):
         # Named, not silently dropped: a region (e.g. wholly outside the domain) with no particle in it.
@@ -269,7 +277,7 @@ def make_particles(scene: dict) -> dict:
     if walls and scene["wall_model"]["type"] == "dummy_particles":
         lo, hi = engine_domain(scene)
         # Dummies matter only within the kernel support of where the liquid may go.
-        dummies = dummy_particles(walls, signed_distances, lo, hi, np.array(scene["domain"]["lo"]) - 2 * h,
+        dummies = dummy_particles(walls, distances, lo, hi, np.array(scene["domain"]["lo"]) - 2 * h,
                                   np.array(scene["domain"]["hi"]) + 2 * h, origin, dx,
                                   scene["wall_model"]["layers"], _lattice)
     # On the uncompressed fill, with the wall particles that complete the supports beside walls.

@@ -24,7 +24,18 @@ def read_raw(path: str | Path, overrides: dict | None = None) -> dict:
         raise SceneError(f"scene file {path} is not valid JSON: {err}") from None
     for dotted, value in (overrides or {}).items():
         set_dotted(raw, dotted, value)
+    _mesh_files_beside(raw, path.parent)
     return raw
+
+
+def _mesh_files_beside(raw: dict, folder: Path) -> None:
+    """A mesh wall's relative 'stl' path names a file beside the scene file when there is one there."""
+    for wall in raw.get("walls") or []:
+        spec = wall.get("mesh") if isinstance(wall, dict) else None
+        if isinstance(spec, dict) and isinstance(spec.get("stl"), str) and not Path(spec["stl"]).is_absolute():
+            beside = folder / spec["stl"]
+            if beside.is_file():
+                spec["stl"] = str(beside.resolve())
 
 
 def load(path: str | Path, overrides: dict | None = None) -> dict:

@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 from sphdem import _core
+from sphdem.scene.mesh_file import engine_mesh
 from sphdem.scene.values import REQUIRED, SceneError
 from sphdem.scene.values import fill_section as _fill, number as _number, vector3 as _vector
 
@@ -58,8 +59,9 @@ SCHEMA = {
         "count_seed": (1, "random seed of that choice"),
     },
     "walls": ([], "list of {'name', 'plane': {point, normal}}, {'name', 'cylinder': {center, axis, radius}} "
-                  "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box); a plane "
-                  "may carry 'velocity': [m/s] along itself (a sliding plate or lid); a box_outside may carry 'rotation': "
+                  "or {'name', 'box_outside': {lo, hi}} (an obstacle: the liquid stays outside the box) or "
+                  "{'name', 'mesh': {stl | vertices + triangles, liquid_side, scale, offset}} (a triangle mesh); a plane "
+                  "may carry 'velocity': [m/s] along itself (a sliding plate or lid); a box_outside or mesh may carry 'rotation': "
                   "{centre, axis, omega, ramp_time, start_time, stop_time} (a paddle; wall_model spring_dashpot)"),
     "wall_model": {
         "type": ("dummy_particles", "'dummy_particles' (Adami 2012) or 'spring_dashpot' (paper, sec 2.4)"),
@@ -206,6 +208,14 @@ WALL_SHAPES = {
                  "radius": (REQUIRED, "[m]; liquid is inside")},
     "box_outside": {"lo": (REQUIRED, "lower corner of an axis-aligned solid box [m]; liquid is outside"),
                     "hi": (REQUIRED, "upper corner [m]")},
+    "mesh": {"stl": (None, "STL file (ASCII or binary) of the surface; a relative path is taken from the scene "
+                           "file's folder, else from the current directory"),
+             "vertices": (None, "instead of stl: the vertices [[x, y, z], ...] [m before scale]"),
+             "triangles": (None, "with vertices: [[i, j, k], ...], counter-clockwise seen from the side 'outside' names"),
+             "liquid_side": ("outside", "'outside': the side the triangles face (outside a closed STL body: an "
+                                        "impeller, an obstacle) or 'inside' (a vessel); an open surface need not close"),
+             "scale": (1.0, "factor to metres (0.001 for an STL in mm)"),
+             "offset": ([0.0, 0.0, 0.0], "added to every vertex after scaling [m]")},
 }
 
 
@@ -221,6 +231,34 @@ def _box(spec: dict, p: str) -> dict:
     if any(h <= l for l, h in zip(box["lo"], box["hi"])):
         raise SceneError(f"scene key '{p}.hi' must exceed '{p}.lo' on every axis")
     return box
+
+
+def _mesh(spec: dict, p: str) -> dict:
+    """A triangle-mesh wall: an STL file or inline vertices and triangles; checked by building it (the
+    engine refuses out-of-range indices and zero-area triangles, naming the triangle)."""
+    if (spec["stl"] is None) == (spec["vertices"] is None or spec["triangles"] is None):
+        raise SceneError(f"scene key '{p}' must give either 'stl' or both 'vertices' and 'triangles'")
+    out = {"stl": None, "vertices": None, "triangles": None,
+           "scale": _number(spec["scale"], p + ".scale", positive=True),
+           "offset": _vector(spec["offset"], p + ".offset"), "liquid_side": spec["liquid_side"]}
+    if out["liquid_side"] not in ("inside", "outside"):
+        raise SceneError(f"scene key '{p}.liquid_side' = {out['liquid_side']!r}: must be 'inside' or 'outside'")
+    if spec["stl"] is not None:
+        path = Path(str(spec["stl"])).resolve()
+        if not path.is_file():
+            raise SceneError(f"scene key '{p}.stl' = {spec['stl']!r}: no such file")
+        out["stl"] = str(path)
+    else:
+        if not isinstance(spec["vertices"], list) or not spec["vertices"]:
+            raise SceneError(f"scene key '{p}.vertices' must be a non-empty list of [x, y, z]")
+        out["vertices"] = [_vector(v, f"{p}.vertices[{k}]") for k, v in enumerate(spec["vertices"])]
+        if not isinstance(spec["triangles"], list) or not spec["triangles"] or not all(
+                isinstance(t, list) and len(t) == 3 and all(isinstance(i, int) and not isinstance(i, bool) for i in t)
+                for t in spec["triangles"]):
+            raise SceneError(f"scene key '{p}.triangles' must be a non-empty list of [i, j, k] vertex indices")
+        out["triangles"] = [list(t) for t in spec["triangles"]]
+    engine_mesh(out, p)
+    return out
 
 
 def _cylinder(spec: dict, p: str, with_length: bool) -> dict:
@@ -315,15 +353,17 @@ def _check_walls(entries) -> list:
                     "normal": _unit(_vector(spec["normal"], p + ".normal"), p + ".normal")}
         elif kind == "box_outside":
             spec = _box(spec, p)
+        elif kind == "mesh":
+            spec = _mesh(spec, p)
         else:
             spec = _cylinder(spec, p, with_length=False)
         wall = {"name": name, kind: spec}
         if entry.get("velocity") is not None:
             wall["velocity"] = _wall_velocity(entry["velocity"], kind, spec, f"walls[{k}].velocity")
         if entry.get("rotation") is not None:
-            if kind != "box_outside" or "velocity" in wall:
-                raise SceneError(f"scene key 'walls[{k}].rotation': only a box_outside wall without a velocity "
-                                 f"may rotate (this one is a {kind}{' with a velocity' if 'velocity' in wall else ''})")
+            if kind not in ("box_outside", "mesh") or "velocity" in wall:
+                raise SceneError(f"scene key 'walls[{k}].rotation': only a box_outside or mesh wall without a "
+                                 f"velocity may rotate (this one is a {kind}{' with a velocity' if 'velocity' in wall else ''})")
             wall["rotation"] = _rotation(entry["rotation"], f"walls[{k}].rotation")
         walls.append(wall)
     return walls

@@ -1,6 +1,6 @@
 """Signed distances of points from the scene's walls, in numpy, for the fill and the checks made before a
 run; the engine has its own (WallPrimitive::signed_distance) for the liquid during it, with the same
-formulas."""
+formulas. A mesh wall's distances come from the engine's own TriangleMesh."""
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +14,12 @@ def box_outside_distance(points: np.ndarray, lo, hi) -> np.ndarray:
     return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
 
 
-def signed_distances(points: np.ndarray, walls: list[dict]) -> np.ndarray:
-    """(n_points, n_walls) signed distances [m], positive on the liquid side."""
+def signed_distances(points: np.ndarray, walls: list[dict], exact_within: float = np.inf) -> np.ndarray:
+    """(n_points, n_walls) signed distances [m], positive on the liquid side. `exact_within` [m]: farther from
+    a closed mesh wall only the side is needed, and its distance is given as +-exact_within (much cheaper
+    for the lattice points of a fill); the analytic walls are always exact."""
+    from sphdem.scene.mesh_file import engine_mesh
+
     out = np.empty((len(points), len(walls)))
     for k, wall in enumerate(walls):
         if "plane" in wall:
@@ -23,6 +27,8 @@ def signed_distances(points: np.ndarray, walls: list[dict]) -> np.ndarray:
             out[:, k] = (points - p) @ n
         elif "box_outside" in wall:
             out[:, k] = box_outside_distance(points, wall["box_outside"]["lo"], wall["box_outside"]["hi"])
+        elif "mesh" in wall:
+            out[:, k] = engine_mesh(wall["mesh"]).signed_distances(np.asarray(points, float), exact_within)
         else:
             c, a, R = np.array(wall["cylinder"]["center"]), np.array(wall["cylinder"]["axis"]), wall["cylinder"]["radius"]
             rel = points - c
