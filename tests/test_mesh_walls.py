@@ -259,3 +259,38 @@ def test_a_turning_mesh_paddle_stirs_as_the_turning_box(tmp_path):
     assert last["box"][0] == last["mesh"][0] >= 0.5
     assert np.abs(last["box"][1] - last["mesh"][1]).max() < 1e-12
     assert np.abs(last["box"][2] - last["mesh"][2]).max() < 1e-10
+
+
+def test_an_open_drum_with_loose_caps_knows_inside_from_outside():
+    # YADE's mill in miniature: a drum (side only, facing in) and two end caps that share no vertex with it
+    # and stick out beyond it. Beyond a rim the pseudo-normal cannot tell the sides apart, and beside a
+    # cap it puts the outside in front; the winding number does not: every point inside the drum is on the
+    # liquid side, every point outside it (beside the caps, beyond the rims) is not.
+    radius, length, n = 1.0, 1.0, 64
+    v, t = cylinder_mesh(radius, length, n)
+    side = t[np.all(t < 2 * n, axis=1)]  # the side's triangles only
+    cap = radius * 1.5
+    caps_v = np.array([[0, -cap, -cap], [0, cap, -cap], [0, cap, cap], [0, -cap, cap]], float)
+    caps_v = np.concatenate([np.c_[caps_v[:, 1], caps_v[:, 2], np.zeros(4)],
+                             np.c_[caps_v[:, 1], caps_v[:, 2], np.full(4, length)]])
+    caps_t = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6]]) + len(v)  # bottom faces +z, top faces -z
+    vertices = np.concatenate([v, caps_v])
+    triangles = np.concatenate([side[:, ::-1], caps_t]).astype(np.int32)  # the side turned to face in
+    drum = _core.TriangleMesh(vertices, np.ascontiguousarray(triangles))
+    assert not drum.closed
+    rng = np.random.default_rng(7)
+    points = rng.uniform([-1.6, -1.6, -0.3], [1.6, 1.6, 1.3], (3000, 3))
+    r = np.hypot(points[:, 0], points[:, 1])
+    inside = (r < radius * math.cos(math.pi / n) - 1e-6) & (points[:, 2] > 1e-6) & (points[:, 2] < length - 1e-6)
+    outside = (r > radius + 1e-6) | (points[:, 2] < -1e-6) | (points[:, 2] > length + 1e-6)
+    # Within the cap (0.05 m here, a few dummy layers in a fill) the side is the nearest face's: the space
+    # just beside a loose cap is in front of it. Beyond, the winding number's.
+    d = drum.signed_distances(points, 0.05)
+    far = np.abs(d) == 0.05
+    assert far.sum() > 2000
+    assert np.all(d[inside] > 0), int((d[inside] <= 0).sum())
+    # Between the caps' overhangs (outside the drum, between the two plates) the surfaces do enclose the
+    # space from two sides: the winding number is near -1 there, as inside. Elsewhere outside: not liquid.
+    overhang = (r > radius) & (points[:, 2] > 0) & (points[:, 2] < length) & np.all(np.abs(points[:, :2]) < cap, axis=1)
+    clear = outside & far & ~overhang
+    assert clear.sum() > 500 and np.all(d[clear] < 0), int((d[clear] >= 0).sum())

@@ -57,9 +57,14 @@ void TriangleMesh::build_pseudo_normals() {
       vertex_normal_[v0] += std::acos(std::clamp(u.dot(w), -1.0, 1.0)) * face_normal_[t];
     }
   edge_normal_.resize(3 * triangle_count());
+  edge_on_rim_.assign(3 * triangle_count(), 0);
+  vertex_on_rim_.assign(vertex_count(), 0);
   for (std::size_t t = 0; t < triangle_count(); ++t)
-    for (int e = 0; e < 3; ++e)
-      edge_normal_[3 * t + e] = edge_sum.at(std::minmax(triangles_[3 * t + e], triangles_[3 * t + (e + 1) % 3]));
+    for (int e = 0; e < 3; ++e) {
+      const std::int32_t v0 = triangles_[3 * t + e], v1 = triangles_[3 * t + (e + 1) % 3];
+      edge_normal_[3 * t + e] = edge_sum.at(std::minmax(v0, v1));
+      if (edge_faces.at(std::minmax(v0, v1)) == 1) edge_on_rim_[3 * t + e] = vertex_on_rim_[v0] = vertex_on_rim_[v1] = 1;
+    }
   closed_ = std::all_of(edge_faces.begin(), edge_faces.end(), [](const auto& kv) { return kv.second == 2; });
 }
 
@@ -115,7 +120,7 @@ std::int64_t TriangleMesh::cell_of(const Eigen::Vector3d& x, int a) const {
 }
 
 double TriangleMesh::closest_on_triangle(std::size_t t, const Eigen::Vector3d& p, Eigen::Vector3d& closest,
-                                         Eigen::Vector3d& pseudo_normal) const {
+                                         Eigen::Vector3d& pseudo_normal, bool* on_rim) const {
   // The Voronoi regions of the triangle's vertices, edges and face, tested in turn (Ericson 2005, 5.1.5).
   const std::int32_t* v = &triangles_[3 * t];
   const Eigen::Vector3d a = vertex(v[0]), b = vertex(v[1]), c = vertex(v[2]);
@@ -124,13 +129,16 @@ double TriangleMesh::closest_on_triangle(std::size_t t, const Eigen::Vector3d& p
   auto at_vertex = [&](int k, const Eigen::Vector3d& q) {
     closest = q;
     pseudo_normal = vertex_normal_[v[k]];
+    if (on_rim) *on_rim = vertex_on_rim_[v[k]];
     return (p - q).squaredNorm();
   };
   auto on_edge = [&](int e, const Eigen::Vector3d& q) {
     closest = q;
     pseudo_normal = edge_normal_[3 * t + e];
+    if (on_rim) *on_rim = edge_on_rim_[3 * t + e];
     return (p - q).squaredNorm();
   };
+  if (on_rim) *on_rim = false;
   if (d1 <= 0.0 && d2 <= 0.0) return at_vertex(0, a);
   const Eigen::Vector3d bp = p - b;
   const double d3 = ab.dot(bp), d4 = ac.dot(bp);
@@ -198,7 +206,9 @@ double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& 
   const std::int64_t last_ring = std::max({cells_[0], cells_[1], cells_[2]});
   double best2 = std::numeric_limits<double>::infinity();
   Eigen::Vector3d best_point = x, best_normal = Eigen::Vector3d::Zero(), q, pn;
-  const bool capped = closed_ && std::isfinite(max_distance);
+  const bool capped = std::isfinite(max_distance);
+  bool best_on_rim = false, rim = false;
+  std::size_t best_t = 0;
   for (std::int64_t r = 0; r <= last_ring; ++r) {
     std::int64_t lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
@@ -211,8 +221,9 @@ double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& 
           if (std::max({std::abs(cx - c0[0]), std::abs(cy - c0[1]), std::abs(cz - c0[2])}) != r) continue;
           const std::int64_t c = cell_grid::flat_index(cx, cy, cz, cells_);
           for (std::int64_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-            const double d2 = closest_on_triangle(std::size_t(cell_triangles_[k]), x, q, pn);
-            if (d2 < best2) best2 = d2, best_point = q, best_normal = pn;
+            const std::size_t t = std::size_t(cell_triangles_[k]);
+            const double d2 = closest_on_triangle(t, x, q, pn, &rim);
+            if (d2 < best2) best2 = d2, best_point = q, best_normal = pn, best_on_rim = rim, best_t = t;
           }
         }
     const double reached = std::max(outside, double(r) * cell_width_);
@@ -222,12 +233,17 @@ double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& 
   const double d = std::sqrt(best2);
   if (capped && !(d <= max_distance)) {
     inward_normal = Eigen::Vector3d::Zero();
-    const bool inside = inside_closed_surface(x);
-    const bool liquid_inside = volume_ < 0.0;  // the triangles face inwards
-    return inside == liquid_inside ? max_distance : -max_distance;
+    return liquid_side_far_away(x) ? max_distance : -max_distance;
   }
   const Eigen::Vector3d away = x - best_point;
-  const double side = away.dot(best_normal) >= 0.0 ? 1.0 : -1.0;
+  double side = away.dot(best_normal) >= 0.0 ? 1.0 : -1.0;
+  if (best_on_rim && away.cross(face_normal_[best_t]).norm() > 1e-6 * d) {
+    // Beyond the rim of an open mesh (nearest to a rim edge, and not straight in front of the triangle),
+    // the pseudo-normal cannot tell the sides apart: both are in front. The winding number can: about 0 and -1 on the side the triangles face (outside
+    // a body facing out, inside a shell facing in), +1 and 0 on the other; the enclosed volume's sign
+    // says which pair applies.
+    side = liquid_side_by_winding(x) ? 1.0 : -1.0;
+  }
   inward_normal = d > 1e-14 * std::max(1.0, cell_width_) ? Eigen::Vector3d(side * away / d) : best_normal.normalized();
   return side * d;
 }
@@ -284,6 +300,34 @@ int TriangleMesh::contacts(const Eigen::Vector3d& x, double radius, Contact* out
   // no separate touch.
   out[0] = *std::min_element(rim, rim + rims, [](const Contact& a, const Contact& b) { return a.gap < b.gap; });
   return 1;
+}
+
+bool TriangleMesh::liquid_side_by_winding(const Eigen::Vector3d& x) const {
+  // About 0 and -1 on the side the triangles face (outside a body facing out, inside a shell facing in),
+  // +1 and 0 on the other; the enclosed volume's sign says which pair applies.
+  const double w = winding_number(x);
+  return volume_ > 0.0 ? w < 0.5 : w < -0.5;
+}
+
+bool TriangleMesh::liquid_side_far_away(const Eigen::Vector3d& x) const {
+  if (!closed_) return liquid_side_by_winding(x);  // a ray's parity needs a closed surface
+  const bool liquid_inside = volume_ < 0.0;        // the triangles face inwards
+  return inside_closed_surface(x) == liquid_inside;
+}
+
+double TriangleMesh::winding_number(const Eigen::Vector3d& x) const {
+  // Each triangle's signed solid angle seen from x (Van Oosterom & Strackee 1983): positive from behind
+  // it (the side it does not face).
+  double total = 0.0;
+  for (std::size_t t = 0; t < triangle_count(); ++t) {
+    const Eigen::Vector3d a = vertex(triangles_[3 * t]) - x, b = vertex(triangles_[3 * t + 1]) - x,
+                          c = vertex(triangles_[3 * t + 2]) - x;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    const double numerator = a.dot(b.cross(c));
+    const double denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    total += 2.0 * std::atan2(numerator, denominator);
+  }
+  return total / (4.0 * M_PI);
 }
 
 }  // namespace sphdem

@@ -5,12 +5,15 @@
 // liquid (the order an STL file gives for the outside of a closed body; flip it for a liquid inside).
 // The mesh need not be closed. The sign of a distance comes from the angle-weighted pseudo-normal of the
 // closest feature (face, edge or vertex; Baerentzen & Aanaes 2005), which is exact for a closed,
-// consistently oriented mesh and, for an open one, right everywhere the closest point is not on its
-// rim. A uniform cell grid over the triangles keeps a query to the triangles near the point.
+// consistently oriented mesh. For an open one the side of a point whose closest point lies on the rim
+// (an edge of one triangle) comes from the generalised winding number instead (Jacobson et al. 2013),
+// which a hole or a loose cap does not upset. A uniform cell grid over the triangles keeps a query to
+// the triangles near the point.
 //
 // A query may be capped: `max_distance` is how far the exact distance is needed (a contact radius, a
-// few dummy layers). Farther from the surface a closed mesh answers +-max_distance with the side found
-// by the parity of a ray's crossings, and a zero normal; an open mesh always searches to the end.
+// few dummy layers). Farther from the surface it answers +-max_distance with a zero normal and the side
+// found by the parity of a ray's crossings (closed) or the winding number (open: the pseudo-normal of a
+// loose part, say an end cap standing out beyond a drum, would put the space beside it in front).
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -64,15 +67,23 @@ class TriangleMesh {
   std::int64_t cell_of(const Eigen::Vector3d& x, int axis) const;
   // Whether x lies inside the closed surface: the parity of a ray's crossings along +x.
   bool inside_closed_surface(const Eigen::Vector3d& x) const;
-  // Closest point of triangle t to x, its squared distance, and the pseudo-normal of the feature it lies on.
+  // Closest point of triangle t to x, its squared distance, the pseudo-normal of the feature it lies on,
+  // and whether that feature is on the rim of an open mesh (an edge of one triangle, or a vertex of one).
   double closest_on_triangle(std::size_t t, const Eigen::Vector3d& x, Eigen::Vector3d& closest,
-                             Eigen::Vector3d& pseudo_normal) const;
+                             Eigen::Vector3d& pseudo_normal, bool* on_rim = nullptr) const;
+  // The generalised winding number of the triangles about x: the sum of their signed solid angles / 4 pi.
+  double winding_number(const Eigen::Vector3d& x) const;
+  bool liquid_side_by_winding(const Eigen::Vector3d& x) const;
+  // The side of a point farther than a query's cap: a closed mesh's ray parity, an open one's winding number.
+  bool liquid_side_far_away(const Eigen::Vector3d& x) const;
 
   std::vector<double> vertices_;
   std::vector<std::int32_t> triangles_;
   std::vector<Eigen::Vector3d> face_normal_;    // unit, towards the liquid
   std::vector<Eigen::Vector3d> edge_normal_;    // 3 per triangle (edges 01, 12, 20): sum of the faces' normals
   std::vector<Eigen::Vector3d> vertex_normal_;  // angle-weighted sum of the incident faces' normals
+  std::vector<char> edge_on_rim_;                // 3 per triangle: the edge has this triangle only
+  std::vector<char> vertex_on_rim_;              // the vertex ends a rim edge
   Eigen::AlignedBox3d bounds_;
   bool closed_ = false;
   double volume_ = 0.0;

@@ -125,6 +125,8 @@ SCHEMA = {
         "dt": (None, "DEM time step [s]; required for a coupled run (the DEM's stable step depends on its "
                      "contact stiffness, which the liquid does not know); a mixer scene derives it from dem.contact"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
+        "walls_to_liquid": (False, "`sphdem yade`: the script's facets become the liquid's walls (mesh walls, "
+                                   "turned with the RotationEngine that turns them; sphdem/yade/dem_walls.py)"),
         "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/scene/mixer_contact.py); filled in by "
                           "the mixer section"),
     },
@@ -465,6 +467,8 @@ def _check_coupling_and_dem(cp: dict, dem: dict) -> None:
         dem["dt"] = _number(dem["dt"], "dem.dt", positive=True, unit="s")
     if not isinstance(dem["threads"], int) or dem["threads"] < 1:
         raise SceneError(f"scene key 'dem.threads' = {dem['threads']!r}: must be an integer >= 1")
+    if not isinstance(dem["walls_to_liquid"], bool):
+        raise SceneError(f"scene key 'dem.walls_to_liquid' = {dem['walls_to_liquid']!r}: must be true or false")
 
 
 def _check_stability(st: dict) -> None:

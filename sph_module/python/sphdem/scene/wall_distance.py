@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sphdem.scene.mesh_file import engine_mesh
+
 
 def box_outside_distance(points: np.ndarray, lo, hi) -> np.ndarray:
     """Exact signed distance [m] of points from an axis-aligned box, > 0 outside (the liquid side),

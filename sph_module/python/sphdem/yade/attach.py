@@ -133,7 +133,56 @@ def couple(ids, label="fc", insert=True):
         engines.insert(pos[0], fc)
         O.engines = engines
     _coupling = fc
+    if os.environ.get("SPHDEM_WALLS_FROM_DEM") == "1":
+        _send_walls()
     return fc
+
+
+# The message that hands the liquid the scene's facets, once, before the first FoamCoupling exchange (its
+# own messages are broadcasts and tagged sends of other tags; sphdem/yade/dem_walls.py receives it).
+WALLS_TAG = 7171
+
+
+def facet_groups():
+    """The scene's facets, grouped by what moves them: each group a dict of world corners (n, 3, 3) [m] at
+    this instant and its motion, {'kind': 'rotation', 'centre', 'axis', 'omega'} for the facets of a
+    RotationEngine turning about its zeroPoint, or None for facets no engine moves. Facets moved by any
+    other engine (or a RotationEngine turning each body about its own centre) are refused: the liquid
+    could not follow them without their states every step."""
+    from yade import O
+    from yade.wrapper import Facet, KinematicEngine, RotationEngine
+    facets = {b.id: b for b in O.bodies if b is not None and isinstance(b.shape, Facet)}
+
+    def corners(ids):
+        return [[list(facets[i].state.pos + facets[i].state.ori * v) for v in facets[i].shape.vertices] for i in ids]
+
+    groups, moved = [], set()
+    for e in O.engines:
+        if not isinstance(e, KinematicEngine) or e.dead:
+            continue
+        ids = [i for i in e.ids if i in facets and i not in moved]
+        if not ids:
+            continue
+        if not isinstance(e, RotationEngine) or not e.rotateAroundZero:
+            raise CouplingSetupError(
+                "facets %s are moved by %s%s: the liquid can take facets that stand still or turn with a "
+                "RotationEngine(rotateAroundZero=True)" % (ids[:5], type(e).__name__,
+                                                          " without rotateAroundZero" if isinstance(e, RotationEngine) else ""))
+        axis = e.rotationAxis.normalized()
+        groups.append({"corners": corners(ids), "motion": {"kind": "rotation", "centre": list(e.zeroPoint),
+                                                             "axis": list(axis), "omega": float(e.angularVelocity)}})
+        moved.update(ids)
+    still = [i for i in facets if i not in moved]
+    if still:
+        groups.append({"corners": corners(still), "motion": None})
+    return groups
+
+
+def _send_walls():
+    groups = facet_groups()
+    _log("handing the liquid %d facet(s) in %d group(s) as its walls"
+         % (sum(len(g["corners"]) for g in groups), len(groups)))
+    _MPI.COMM_WORLD.send(groups, dest=1, tag=WALLS_TAG)
 
 
 def set_bodies(ids, fc=None):

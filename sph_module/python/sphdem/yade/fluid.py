@@ -33,9 +33,13 @@ def spheres_of(bodies: np.ndarray | None) -> np.ndarray | None:
 
 
 def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | None = None) -> int:
+    peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)  # MPI starts here; YADE is waiting
+    if scene["dem"]["walls_to_liquid"]:
+        from sphdem.yade import dem_walls
+        scene = dem_walls.with_dem_walls(scene, dem_walls.receive_groups())
+        log(f"walls from YADE: {', '.join(w['name'] for w in scene['walls'])}")
     liquid = CoupledLiquid(scene, out_path, "yade", restart_from, drivers=scene_drivers(scene))
     sim = liquid.sim
-    peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)
     reach_steps = scene["coupling"]["reach_update_steps"]
     reach_file = Path(str(out_path) + ".reach.npz")
     reach_file.unlink(missing_ok=True)  # a previous run's reach must not steer this one

@@ -57,8 +57,10 @@ def run_user_script(script: Path, scene_path: Path | None, out: Path | None, thr
              "--silence-timeout", str(silence_timeout_s)]
     env = coupled_env(1)
     env["SPHDEM_FLUID_OUT"] = str(out)
-    cmd = build_command(script, fluid, yade_threads=threads,
-                        export={"SPHDEM_SOLID_DENSITY": repr(float(scene["solids"]["density"]))})
+    export = {"SPHDEM_SOLID_DENSITY": repr(float(scene["solids"]["density"]))}
+    if scene["dem"]["walls_to_liquid"]:
+        export["SPHDEM_WALLS_FROM_DEM"] = "1"  # attach.couple() hands the liquid the script's facets
+    cmd = build_command(script, fluid, yade_threads=threads, export=export)
     rc = run_coupled_job(cmd, env, script.parent, timeout_s, out)
     if rc == 0:
         print(f"[sphdem] results: {out}", flush=True)

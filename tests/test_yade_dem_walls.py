@@ -1,0 +1,70 @@
+"""Walls from the DEM (issue 15 item 2): a YADE script's facets become the liquid's walls, turning with the
+RotationEngine that turns them, with nothing described twice. YADE's own examples/mill.py (a bumped drum
+of facets and its end caps, 2 rad/s here) with a liquid in its lower part runs through the one-command
+launcher, the liquid's walls are the script's facets in their pose, and no liquid particle leaves the
+drum. The grouping, welding and orientation of facets are checked without YADE too."""
+import math
+import re
+import shutil
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import REPO
+from sphdem.yade.dem_walls import oriented, weld, with_dem_walls
+
+SCRIPT = REPO / "yade_scripts" / "mill_with_liquid.py"
+EXAMPLE = "/usr/share/doc/yade/examples/mill.py"
+
+
+def test_facets_are_welded_and_each_piece_faces_the_liquid():
+    # Two pieces, both facing away from the liquid point between them: a square (two facets, its shared
+    # corners stored per facet with round-off, as YADE's pos + ori * v gives them) and a lone triangle.
+    # Welding shares the square's corners; orienting turns each piece to face the point.
+    square = [[[0, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 0, 0], [1, 1, 0], [1, 0, 0]]]  # faces -z
+    lone = [[[0, 0, 2], [1, 0, 2], [0, 1, 2]]]  # faces +z
+    corners = np.array(square + lone, float) + np.random.default_rng(6).uniform(-1e-13, 1e-13, (3, 3, 3))
+    vertices, triangles = weld(corners)
+    assert len(vertices) == 7 and triangles.shape == (3, 3)
+    fixed = oriented(vertices, triangles, np.array([0.5, 0.5, 1.0]))
+    assert np.array_equal(fixed[:2], triangles[:2, ::-1]) and np.array_equal(fixed[2], triangles[2, ::-1])
+    n = np.cross(vertices[fixed[:, 1]] - vertices[fixed[:, 0]], vertices[fixed[:, 2]] - vertices[fixed[:, 0]])
+    assert n[0, 2] > 0 and n[1, 2] > 0 and n[2, 2] < 0  # both face the point between them
+
+
+def test_a_turning_group_becomes_a_turning_mesh_wall():
+    from conftest import load_scene
+    scene = load_scene("rotating_paddle")
+    groups = [{"corners": [[[-0.03, -0.01, 0.01], [0.03, -0.01, 0.01], [0.0, 0.02, 0.01]]],
+               "motion": {"kind": "rotation", "centre": [0, 0, 0], "axis": [0, 0, 1], "omega": 2.0}}]
+    out = with_dem_walls(scene, groups)
+    wall = out["walls"][-1]
+    assert wall["name"] == "dem_facets_0" and "mesh" in wall
+    assert wall["rotation"]["omega"] == 2.0 and wall["rotation"]["ramp_time"] == 0.0
+    assert len(out["walls"]) == len(scene["walls"]) + 1
+
+
+@pytest.mark.skipif(shutil.which("yade") is None or shutil.which("mpirun") is None
+                    or not __import__("os").path.isfile(EXAMPLE), reason="needs yade, mpirun and YADE's examples")
+def test_yades_mill_with_a_liquid_keeps_the_liquid_inside(tmp_path):
+    out = tmp_path / "mill.h5"
+    proc = subprocess.run([sys.executable, "-m", "sphdem", "yade", str(SCRIPT), "--out", str(out)],
+                          capture_output=True, text=True, timeout=900, cwd=REPO,
+                          env={**__import__("os").environ, "SPHDEM_MILL_TIME": "0.05"})
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-3000:]
+    m = re.search(r"handing the liquid (\d+) facet\(s\) in (\d+) group\(s\)", log)
+    assert m and int(m.group(1)) > 100 and int(m.group(2)) == 1, log[-2000:]  # drum and caps turn together
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "completed"
+        snaps = f["snapshots"]
+        last = snaps[sorted(snaps)[-1]]
+        x, t = last["position"][()], last.attrs["time"]
+    assert t >= 0.049
+    # The drum: radius 1 m to its rim (0.93 m at the bumps' tips), x within +-0.5 m; every particle stays
+    # inside by at least a quarter spacing (the spring-dashpot contact acts within dx/2 of a facet).
+    radius = np.hypot(x[:, 1], x[:, 2])
+    assert radius.max() < 1.0 - 0.25 * 0.05 and np.abs(x[:, 0]).max() < 0.5 - 0.25 * 0.05, (radius.max(), np.abs(x[:, 0]).max())
