@@ -237,14 +237,12 @@ double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& 
   }
   const Eigen::Vector3d away = x - best_point;
   double side = away.dot(best_normal) >= 0.0 ? 1.0 : -1.0;
-  if (best_on_rim && away.cross(face_normal_[best_t]).norm() > 1e-6 * d) {
-    // Beyond the rim of an open mesh (nearest to a rim edge, and not straight in front of the triangle),
-    // the pseudo-normal cannot tell the sides apart: both are in front. The winding number can: about 0 and -1 on the side the triangles face (outside
-    // a body facing out, inside a shell facing in), +1 and 0 on the other; the enclosed volume's sign
-    // says which pair applies.
+  if (best_on_rim && !straight_in_front(away, d, best_t)) {
+    // Beyond the rim of an open mesh the pseudo-normal cannot tell the sides apart (both are in front);
+    // the winding number can.
     side = liquid_side_by_winding(x) ? 1.0 : -1.0;
   }
-  inward_normal = d > 1e-14 * std::max(1.0, cell_width_) ? Eigen::Vector3d(side * away / d) : best_normal.normalized();
+  inward_normal = inward(away, d, side, best_normal);
   return side * d;
 }
 
@@ -286,10 +284,9 @@ int TriangleMesh::contacts(const Eigen::Vector3d& x, double radius, Contact* out
           const double d = std::sqrt(d2);
           const Eigen::Vector3d away = x - q;
           const double side = away.dot(pn) >= 0.0 ? 1.0 : -1.0;
-          const bool on_surface = d <= 1e-14 * std::max(1.0, cell_width_);
-          const Contact touch{side * d, on_surface ? Eigen::Vector3d(pn.normalized()) : Eigen::Vector3d(side * away / d)};
-          // A foot: x - q along the face normal (within 1e-6 rad), which includes a foot on the triangle's edge.
-          const bool foot = on_surface || away.cross(face_normal_[t]).norm() <= 1e-6 * d;
+          const Contact touch{side * d, inward(away, d, side, pn)};
+          // A foot includes one on the triangle's edge.
+          const bool foot = straight_in_front(away, d, t);
           if (foot) add(out, feet, capacity, touch);
           else add(rim, rims, 8, touch);
         }
@@ -300,6 +297,17 @@ int TriangleMesh::contacts(const Eigen::Vector3d& x, double radius, Contact* out
   // no separate touch.
   out[0] = *std::min_element(rim, rim + rims, [](const Contact& a, const Contact& b) { return a.gap < b.gap; });
   return 1;
+}
+
+bool TriangleMesh::on_surface(double d) const { return d <= 1e-14 * std::max(1.0, cell_width_); }
+
+bool TriangleMesh::straight_in_front(const Eigen::Vector3d& away, double d, std::size_t t) const {
+  return on_surface(d) || away.cross(face_normal_[t]).norm() <= 1e-6 * d;  // along the normal within 1e-6 rad
+}
+
+Eigen::Vector3d TriangleMesh::inward(const Eigen::Vector3d& away, double d, double side,
+                                     const Eigen::Vector3d& pseudo_normal) const {
+  return on_surface(d) ? Eigen::Vector3d(pseudo_normal.normalized()) : Eigen::Vector3d(side * away / d);
 }
 
 bool TriangleMesh::liquid_side_by_winding(const Eigen::Vector3d& x) const {

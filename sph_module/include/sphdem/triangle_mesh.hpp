@@ -74,6 +74,12 @@ class TriangleMesh {
   // The generalised winding number of the triangles about x: the sum of their signed solid angles / 4 pi.
   double winding_number(const Eigen::Vector3d& x) const;
   bool liquid_side_by_winding(const Eigen::Vector3d& x) const;
+  // x stands at `away` = x - q, |away| = d, from its closest point q on triangle t: on the surface; straight
+  // in front of (or behind) the triangle (away along its normal: the foot of the perpendicular); and the
+  // unit normal into the liquid there.
+  bool on_surface(double d) const;
+  bool straight_in_front(const Eigen::Vector3d& away, double d, std::size_t t) const;
+  Eigen::Vector3d inward(const Eigen::Vector3d& away, double d, double side, const Eigen::Vector3d& pseudo_normal) const;
   // The side of a point farther than a query's cap: a closed mesh's ray parity, an open one's winding number.
   bool liquid_side_far_away(const Eigen::Vector3d& x) const;
 
