@@ -53,7 +53,7 @@ def _ascii_corners(text: str, path) -> np.ndarray:
 def mesh_arrays(spec: dict) -> tuple[np.ndarray, np.ndarray]:
     """The validated mesh spec's vertices [m] and triangles, facing the liquid."""
     if spec.get("stl"):
-        vertices, triangles = _stl_cached(spec["stl"], Path(spec["stl"]).stat().st_mtime_ns)
+        vertices, triangles = read_stl(Path(spec["stl"]))  # once per mesh: engine_mesh caches what it builds
     else:
         vertices, triangles = np.asarray(spec["vertices"], float), np.asarray(spec["triangles"], np.int32)
     vertices = vertices * spec["scale"] + np.asarray(spec["offset"], float)
@@ -64,17 +64,13 @@ def mesh_arrays(spec: dict) -> tuple[np.ndarray, np.ndarray]:
     return vertices, np.ascontiguousarray(triangles)
 
 
-@functools.lru_cache(maxsize=8)
-def _stl_cached(path: str, mtime_ns: int) -> tuple[np.ndarray, np.ndarray]:
-    return read_stl(Path(path))
-
-
 def engine_mesh(spec: dict, where: str = "walls[].mesh") -> _core.TriangleMesh:
     """The engine's TriangleMesh of a validated mesh spec; the mesh's own errors name the scene key."""
-    key = (spec.get("stl"), _frozen(spec.get("vertices")), _frozen(spec.get("triangles")), spec["scale"],
-           tuple(spec["offset"]), spec["liquid_side"], Path(spec["stl"]).stat().st_mtime_ns if spec.get("stl") else 0)
+    stl = spec.get("stl")
+    key = (stl, Path(stl).stat().st_mtime_ns if stl else 0, _frozen(spec.get("vertices")),
+           _frozen(spec.get("triangles")), spec["scale"], tuple(spec["offset"]), spec["liquid_side"])
     try:
-        return _engine_mesh_cached(key, spec)
+        return _engine_mesh_cached(key)
     except _core.ParameterError as err:
         if isinstance(err, SceneError):
             raise
@@ -85,12 +81,10 @@ def _frozen(value):
     return None if value is None else tuple(tuple(row) for row in value)
 
 
-_ENGINE_MESHES: dict = {}
-
-
-def _engine_mesh_cached(key, spec: dict) -> _core.TriangleMesh:
-    if key not in _ENGINE_MESHES:
-        if len(_ENGINE_MESHES) >= 8:
-            _ENGINE_MESHES.pop(next(iter(_ENGINE_MESHES)))
-        _ENGINE_MESHES[key] = _core.TriangleMesh(*mesh_arrays(spec))
-    return _ENGINE_MESHES[key]
+@functools.lru_cache(maxsize=8)
+def _engine_mesh_cached(key: tuple) -> _core.TriangleMesh:
+    # The key holds the whole spec (and the STL file's modification time), so the spec is rebuilt from it.
+    stl, _, vertices, triangles, scale, offset, liquid_side = key
+    spec = {"stl": stl, "vertices": vertices, "triangles": triangles, "scale": scale, "offset": offset,
+            "liquid_side": liquid_side}
+    return _core.TriangleMesh(*mesh_arrays(spec))
