@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from sphdem.yade.dem_walls import oriented, weld, with_dem_walls
+from sphdem.coupling.dem_walls import oriented, weld, with_dem_walls
 
 SCRIPT = REPO / "yade_scripts" / "mill_with_liquid.py"
 EXAMPLE = "/usr/share/doc/yade/examples/mill.py"

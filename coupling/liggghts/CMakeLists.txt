@@ -9,9 +9,10 @@ if(NOT LIGGGHTS_INCLUDE_DIR OR NOT LIGGGHTS_LIBRARY OR NOT TARGET pybind11::modu
 endif()
 find_package(MPI REQUIRED COMPONENTS CXX)
 
-pybind11_add_module(_liggghts bind_liggghts.cpp fix_sphdem_coupling.cpp style_registry.cpp error_to_exception.cpp)
+pybind11_add_module(_liggghts bind_liggghts.cpp fix_sphdem_coupling.cpp style_registry.cpp error_to_exception.cpp
+                     mesh_walls.cpp)
 # LIGGGHTS' headers are not -Wall clean; they are system headers to us.
 target_include_directories(_liggghts SYSTEM PRIVATE ${LIGGGHTS_INCLUDE_DIR})
-target_link_libraries(_liggghts PRIVATE ${LIGGGHTS_LIBRARY} MPI::MPI_CXX)
+target_link_libraries(_liggghts PRIVATE ${LIGGGHTS_LIBRARY} MPI::MPI_CXX Eigen3::Eigen)
 set_target_properties(_liggghts PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/sph_module/python/sphdem/liggghts)

@@ -112,21 +112,44 @@ PYBIND11_MODULE(_liggghts, m) {
 
   m.def("set_liquid_factory",
         [](py::function factory) {
-          // The factory returns a Python callable exchange(bodies (n, 10), advance, dt) -> forces (n, 3):
-          // x y z vx vy vz radius and the DEM's own force on the atom this step (fx fy fz) [SI].
+          // The factory returns a liquid object: liquid.exchange(bodies (n, 10), advance, dt, mesh_poses (k, 14))
+          // -> forces (n, 3), with bodies x y z vx vy vz radius and the DEM's own force on the atom this step
+          // (fx fy fz) [SI]; and, if liquid.wants_dem_meshes, liquid.receive_dem_meshes([{"fix_id", "moving",
+          // "corners" (m, 3, 3) [m]}, ...]) once before the first exchange.
           lg::set_liquid_factory([factory](const std::string& id, const std::vector<std::string>& args) {
-            py::object exchange = factory(id, args);
-            return lg::Exchange([exchange](const double* bodies, int n, bool advance, double dt, double* forces) {
-              // A copy (no base object): the fix reuses its buffer, and the liquid keeps the array.
+            py::object liquid = factory(id, args);
+            lg::Liquid out;
+            out.wants_meshes = py::hasattr(liquid, "wants_dem_meshes") && liquid.attr("wants_dem_meshes").cast<bool>();
+            py::object exchange = liquid.attr("exchange");
+            out.exchange = [exchange](const double* bodies, int n, bool advance, double dt, const double* poses,
+                                      int n_meshes, double* forces) {
+              // Copies (no base object): the fix reuses its buffers, and the liquid keeps the arrays.
               py::array_t<double> spheres({py::ssize_t(n), py::ssize_t(10)}, bodies);
-              Array result = exchange(spheres, advance, dt);
+              py::array_t<double> mesh_poses({py::ssize_t(n_meshes), py::ssize_t(lg::kMeshPose)}, poses);
+              Array result = exchange(spheres, advance, dt, mesh_poses);
               if (result.ndim() != 2 || result.shape(0) != n || result.shape(1) != 3)
                 throw std::runtime_error("the liquid's exchange must return an (n, 3) array of forces [N]");
               std::copy_n(result.data(), std::size_t(n) * 3, forces);
-            });
+            };
+            if (out.wants_meshes) {
+              py::object receive = liquid.attr("receive_dem_meshes");
+              out.receive_meshes = [receive](const std::vector<lg::DemMesh>& meshes) {
+                py::list items;
+                for (const auto& mesh : meshes) {
+                  py::dict d;
+                  d["fix_id"] = mesh.fix_id;
+                  d["moving"] = mesh.moving;
+                  d["corners"] = py::array_t<double>({py::ssize_t(mesh.corners.size() / 9), py::ssize_t(3),
+                                                      py::ssize_t(3)}, mesh.corners.data());
+                  items.append(d);
+                }
+                receive(items);
+              };
+            }
+            return out;
           });
         },
-        py::arg("factory"), "factory(fix_id, [key, value, ...]) -> exchange(bodies, advance, dt) -> forces");
+        py::arg("factory"), "factory(fix_id, [key, value, ...]) -> liquid (see the comment in bind_liggghts.cpp)");
   m.def("clear_liquid_factory", [] { lg::set_liquid_factory(nullptr); });
   m.def("exchange_timings", [](const std::string& fix_id) {
     const auto t = lg::exchange_timings(fix_id);

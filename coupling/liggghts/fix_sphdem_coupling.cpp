@@ -40,7 +40,7 @@ ExchangeTimings exchange_timings(const std::string& fix_id) {
 }
 
 FixSphdemCoupling::FixSphdemCoupling(LAMMPS_NS::LAMMPS* lmp, int narg, char** arg)
-    : LAMMPS_NS::Fix(lmp, narg, arg), fix_id_(arg[0]) {
+    : LAMMPS_NS::Fix(lmp, narg, arg), fix_id_(arg[0]), mesh_walls_(lmp) {
   MPI_Comm_rank(world, &rank_);
   MPI_Comm_size(world, &ranks_);
   if ((narg - 3) % 2 != 0)
@@ -56,13 +56,15 @@ FixSphdemCoupling::FixSphdemCoupling(LAMMPS_NS::LAMMPS* lmp, int narg, char** ar
       if (!factory()) throw std::runtime_error("no liquid factory is registered: run LIGGGHTS input scripts "
                                                "that use sphdem/coupling with `python3 -m sphdem liggghts`");
       liquid_ = factory()(fix_id_, args);
-      if (!liquid_) throw std::runtime_error("the liquid factory returned no exchange");
+      if (!liquid_.exchange) throw std::runtime_error("the liquid factory returned no exchange");
+      wants_meshes_ = liquid_.wants_meshes ? 1 : 0;
     } catch (const std::exception& e) {
       ok = 0;
       why = e.what();
     }
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  MPI_Bcast(&wants_meshes_, 1, MPI_INT, 0, world);
   if (!ok) {
     if (rank_ == 0) throw std::runtime_error("fix sphdem/coupling: " + why);
     throw std::runtime_error("fix sphdem/coupling: the liquid on rank 0 could not be built");
@@ -80,7 +82,31 @@ void FixSphdemCoupling::init() {
 
 // LIGGGHTS recomputes every force when a run starts: the liquid's forces of its current state are added
 // again, without stepping it.
-void FixSphdemCoupling::setup(int) { exchange(false); }
+void FixSphdemCoupling::setup(int) {
+  if (wants_meshes_ && !meshes_captured_) hand_over_meshes();
+  exchange(false);
+}
+
+// The meshes as they are at the first run's set-up are the liquid's walls; later runs move them.
+void FixSphdemCoupling::hand_over_meshes() {
+  meshes_captured_ = true;
+  const std::vector<DemMesh> meshes = mesh_walls_.capture(world);
+  int status = 0;
+  std::string why;
+  if (rank_ == 0) {
+    try {
+      liquid_.receive_meshes(meshes);
+    } catch (const std::exception& e) {
+      status = 1;
+      why = e.what();
+    }
+  }
+  MPI_Bcast(&status, 1, MPI_INT, 0, world);
+  if (status != 0) {
+    if (rank_ == 0) throw std::runtime_error("fix sphdem/coupling: " + why);
+    throw std::runtime_error("the liquid on rank 0 stopped (its message is on rank 0's output)");
+  }
+}
 
 void FixSphdemCoupling::post_force(int) { exchange(true); }
 
@@ -94,6 +120,16 @@ void FixSphdemCoupling::exchange(bool advance) {
   double** v = atom->v;
   const double* radius = atom->radius;
   double** f_now = atom->f;
+  if (wants_meshes_) {
+    const std::vector<MeshPose> poses = mesh_walls_.poses(world);  // collective; rank 0 gets them
+    mesh_poses_.clear();
+    for (const MeshPose& p : poses) {
+      mesh_poses_.insert(mesh_poses_.end(), p.rotation, p.rotation + 9);
+      mesh_poses_.insert(mesh_poses_.end(), p.translation, p.translation + 3);
+      mesh_poses_.push_back(p.rms_misfit);
+      mesh_poses_.push_back(p.size);
+    }
+  }
   local_.clear();
   for (int i = 0; i < nlocal; ++i)
     if (mask[i] & groupbit) local_.push_back(i);
@@ -146,7 +182,8 @@ void FixSphdemCoupling::exchange(bool advance) {
     sorted_forces_.assign(std::size_t(n) * 3, 0.0);
     const auto t_call = std::chrono::steady_clock::now();
     try {
-      liquid_(bodies_.data(), n, advance, update->dt, sorted_forces_.data());
+      liquid_.exchange(bodies_.data(), n, advance, update->dt, mesh_poses_.data(),
+                       int(mesh_poses_.size() / kMeshPose), sorted_forces_.data());
     } catch (...) {
       failure = std::current_exception();
       status = 1;

@@ -13,6 +13,9 @@
 // the Exchange; the forces go back to the ranks that own the atoms. An exception in the liquid is kept on
 // rank 0, every rank learns of it through one broadcast status, and all ranks throw, so a failing liquid
 // stops every rank instead of leaving them waiting.
+//
+// A liquid that wants the run's `fix mesh/surface` meshes as its walls (Liquid::wants_meshes) gets their
+// triangles once, at the first run's set-up, and with every exchange their rigid poses (mesh_walls.hpp).
 #pragma once
 #include <exception>
 #include <functional>
@@ -23,6 +26,7 @@
 #include <mpi.h>
 
 #include "fix.h"
+#include "mesh_walls.hpp"
 
 namespace sphdem::liggghts {
 
@@ -30,9 +34,19 @@ namespace sphdem::liggghts {
 // [N]: contacts, walls, gravity) in ascending tag order; forces: n rows Fx Fy Fz [N]
 // to fill. advance = false at the set-up of a run: the liquid returns the forces of its current state
 // without stepping (LIGGGHTS recomputes all forces at set-up); true: advance the liquid by dt [s] first.
-using Exchange = std::function<void(const double* bodies, int n, bool advance, double dt, double* forces)>;
-// Called once on rank 0 when the fix is created: fix ID and its key-value arguments -> the exchange.
-using LiquidFactory = std::function<Exchange(const std::string& fix_id, const std::vector<std::string>& args)>;
+// mesh_poses: n_meshes rows (kMeshPose values each) of the captured meshes' poses at the step's end:
+// rotation (9, row-major), translation (3) [m], rms misfit of the rigid fit [m], mesh size [m].
+using Exchange = std::function<void(const double* bodies, int n, bool advance, double dt, const double* mesh_poses,
+                                    int n_meshes, double* forces)>;
+constexpr int kMeshPose = 14;
+using MeshReceiver = std::function<void(const std::vector<DemMesh>& meshes)>;
+struct Liquid {
+  Exchange exchange;
+  MeshReceiver receive_meshes;  // called once (rank 0) before the first exchange, if wants_meshes
+  bool wants_meshes = false;
+};
+// Called once on rank 0 when the fix is created: fix ID and its key-value arguments -> the liquid.
+using LiquidFactory = std::function<Liquid(const std::string& fix_id, const std::vector<std::string>& args)>;
 
 void set_liquid_factory(LiquidFactory factory);
 
@@ -57,9 +71,14 @@ class FixSphdemCoupling : public LAMMPS_NS::Fix {
 
  private:
   void exchange(bool advance);
+  void hand_over_meshes();
 
   std::string fix_id_;
-  Exchange liquid_;             // rank 0 only
+  Liquid liquid_;               // rank 0 only
+  int wants_meshes_ = 0;        // every rank (broadcast from rank 0)
+  bool meshes_captured_ = false;
+  MeshWalls mesh_walls_;
+  std::vector<double> mesh_poses_;  // rank 0
   int rank_ = 0, ranks_ = 1;
   std::vector<int> local_;      // owned atoms of the group, in packing order
   std::vector<double> packed_;  // their tag x y z vx vy vz r

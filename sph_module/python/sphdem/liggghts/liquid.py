@@ -2,7 +2,11 @@
 is created, stepped by the fix every DEM step (sphdem.coupling.coupled_liquid), closed by the front end.
 
 The spheres arrive in ascending atom-ID order: for a mixer scene the IDs are the packing's order, so
-the species of /mixer/solid_species line up."""
+the species of /mixer/solid_species line up.
+
+With dem.walls_to_liquid the script's `fix mesh/surface` meshes become mesh walls of the liquid (after the
+scene's own walls), so the liquid is built at the first run's set-up, when the fix hands them over, and
+each mesh then goes where LIGGGHTS moves it (sphdem.coupling.followed_walls)."""
 from __future__ import annotations
 
 import time
@@ -11,6 +15,8 @@ import numpy as np
 
 from sphdem import scene as scene_mod
 from sphdem.coupling.coupled_liquid import CoupledLiquid, log
+from sphdem.coupling.dem_walls import with_dem_walls
+from sphdem.coupling.followed_walls import FollowedWalls
 from sphdem.scene_drivers import scene_drivers
 from sphdem.scene.mixer_geometry import MixerGeometry
 from sphdem.scene.rotation_schedule import BladeSchedule
@@ -62,7 +68,11 @@ class LiquidOfFix:
         self.scene = scene_mod.load(opts["scene"])
         refuse_checkpoints(self.scene)
         self.out = opts["out"]
-        self.liquid = CoupledLiquid(self.scene, self.out, "liggghts", drivers=scene_drivers(self.scene))
+        self.wants_dem_meshes = self.scene["dem"]["walls_to_liquid"]  # read by the fix (bind_liggghts.cpp)
+        self.followed: FollowedWalls | None = None
+        self.liquid: CoupledLiquid | None = None
+        if not self.wants_dem_meshes:
+            self.liquid = CoupledLiquid(self.scene, self.out, "liggghts", drivers=scene_drivers(self.scene))
         self.geo = MixerGeometry.from_scene(self.scene["mixer"]) if self.scene["mixer"] is not None else None
         self.schedule = BladeSchedule.from_scene(self.scene["mixer"]) if self.geo is not None else None
         self.max_overlap = 0.0
@@ -71,9 +81,33 @@ class LiquidOfFix:
         self.next_overlap = 0.0
         self.started = False
 
-    def exchange(self, rows: np.ndarray, advance: bool, dt: float) -> np.ndarray:
-        """rows (n, 10): x y z vx vy vz radius and the DEM's own force on the atom this step [SI]."""
+    def receive_dem_meshes(self, meshes: list[dict]) -> None:
+        """The fix's meshes ({"fix_id", "moving", "corners" (n, 3, 3) [m]}) at the first run's set-up: the
+        liquid is built with them as walls."""
+        from sphdem.liquid.build import wall_primitive  # the engine's module
+        groups = [{"name": m["fix_id"], "corners": m["corners"]} for m in meshes if len(m["corners"])]
+        first = len(self.scene["walls"])
+        self.scene = with_dem_walls(self.scene, groups, "the LIGGGHTS script has no fix mesh/surface")
+        dummy = self.scene["wall_model"]["type"] == "dummy_particles"
+        moving = [m["fix_id"] for m in meshes if m["moving"]]
+        if moving and dummy:
+            raise scene_mod.SceneError(f"fix {moving[0]} mesh/surface moves (fix move/mesh), but the liquid's walls are "
+                                       "dummy particles, which cannot follow a moving wall: set "
+                                       "wall_model.type = 'spring_dashpot'")
+        walls = [(first + k, wall_primitive(self.scene["walls"][first + k]), g["name"]) for k, g in enumerate(groups)]
+        self.followed = FollowedWalls(walls, dummy)
+        log(f"fix {self.fix_id} sphdem/coupling: walls from LIGGGHTS: "
+            + ", ".join(f"{g['name']} ({len(g['corners'])} triangles{', moving' if g['name'] in moving else ''})"
+                        for g in groups))
+        self.liquid = CoupledLiquid(self.scene, self.out, "liggghts",
+                                    drivers=scene_drivers(self.scene) + [self.followed])
+
+    def exchange(self, rows: np.ndarray, advance: bool, dt: float, mesh_poses: np.ndarray) -> np.ndarray:
+        """rows (n, 10): x y z vx vy vz radius and the DEM's own force on the atom this step [SI];
+        mesh_poses (k, 14): the meshes' poses at the end of this step (walls_to_liquid)."""
         bodies, dem_forces = rows[:, :7], rows[:, 7:10]
+        if self.followed is not None:
+            self.followed.report(mesh_poses, self.liquid.sim.time + (dt if advance and self.started else 0.0))
         if not self.started:
             self.started = True
             return self.liquid.start(bodies, dem_forces)
@@ -103,4 +137,4 @@ def factory(fix_id: str, args: list[str]):
     liquid = LiquidOfFix(fix_id, args)
     LIQUIDS[fix_id] = liquid
     log(f"fix {fix_id} sphdem/coupling: liquid of {liquid.scene['name'] or 'scene'} -> {liquid.out}")
-    return liquid.exchange
+    return liquid

@@ -36,7 +36,7 @@ def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | 
     peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)  # MPI starts here; YADE is waiting
     if scene["dem"]["walls_to_liquid"]:
         from sphdem.yade import dem_walls
-        scene = dem_walls.with_dem_walls(scene, dem_walls.receive_groups())
+        scene = dem_walls.scene_with_yade_walls(scene)
         log(f"walls from YADE: {', '.join(w['name'] for w in scene['walls'])}")
     liquid = CoupledLiquid(scene, out_path, "yade", restart_from, drivers=scene_drivers(scene))
     sim = liquid.sim

@@ -1,0 +1,99 @@
+"""The walls a DEM script builds, as mesh walls of the liquid's scene (scene key dem.walls_to_liquid; issue 15),
+for either backend: YADE's facets grouped by the engine that turns them (sphdem/yade/dem_walls.py),
+LIGGGHTS' `fix mesh/surface` meshes (sphdem/liggghts/liquid.py), so a script describes its walls once.
+
+A group is {"name", "corners": (n, 3, 3) [m], "motion": None or a walls[k].rotation dict}. DEM triangles
+have no liquid side: each connected piece of a group is oriented so that most of the liquid's regions lie
+on its liquid side (a mill's drum and its end caps: inside; an impeller amid the liquid: outside, even
+where it stands at a region's centre)."""
+from __future__ import annotations
+
+import numpy as np
+
+from sphdem import _core
+from sphdem.scene import SceneError, validate
+
+
+def weld(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3, 3) facet corners as shared vertices and triangles: corners that coincide to 1e-9 of the
+    group's size are one vertex (YADE stores each facet's corners relative to its own centre)."""
+    flat = np.asarray(corners, float).reshape(-1, 3)
+    size = max(float(np.ptp(flat, axis=0).max()), 1e-300)
+    keys = np.round(flat / (1e-9 * size)).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return flat[first], inverse.reshape(-1, 3).astype(np.int32)
+
+
+def _pieces(triangles: np.ndarray) -> list[np.ndarray]:
+    """The triangle indices of each connected piece (triangles sharing a vertex)."""
+    parent = np.arange(triangles.max() + 1)
+
+    def root(v):
+        while parent[v] != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        return v
+
+    for a, b, c in triangles:
+        ra, rb, rc = root(a), root(b), root(c)
+        parent[rb] = ra
+        parent[root(rc)] = ra
+    roots = np.array([root(t[0]) for t in triangles])
+    return [np.flatnonzero(roots == r) for r in np.unique(roots)]
+
+
+def oriented(vertices: np.ndarray, triangles: np.ndarray, liquid_points: np.ndarray) -> np.ndarray:
+    """The triangles with each connected piece turned so that most of liquid_points ((n, 3) or one point)
+    lie on its liquid side."""
+    points = np.atleast_2d(np.asarray(liquid_points, float))
+    out = triangles.copy()
+    for piece in _pieces(triangles):
+        mesh = _core.TriangleMesh(vertices, np.ascontiguousarray(triangles[piece]))
+        if np.count_nonzero(mesh.signed_distances(points) < 0) > 0.5 * len(points):
+            out[piece] = triangles[piece][:, ::-1]
+    return out
+
+
+def region_points(scene: dict, per_axis: int = 8) -> np.ndarray:
+    """Points spread over the scene's liquid regions (cell centres of a per_axis^3 grid over each region's
+    box; those inside a cylinder region's circle)."""
+    out = []
+    u = (np.arange(per_axis) + 0.5) / per_axis
+    for region in scene["liquid"]["regions"]:
+        if "box" in region:
+            lo, hi = np.array(region["box"]["lo"], float), np.array(region["box"]["hi"], float)
+            g = np.stack(np.meshgrid(u, u, u, indexing="ij"), axis=-1).reshape(-1, 3)
+            out.append(lo + g * (hi - lo))
+        else:
+            c = region["cylinder"]
+            axis = np.array(c["axis"], float) / np.linalg.norm(c["axis"])
+            a = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
+            a /= np.linalg.norm(a)
+            b = np.cross(axis, a)
+            x, y, z = np.meshgrid(2 * u - 1, 2 * u - 1, u, indexing="ij")
+            keep = x ** 2 + y ** 2 <= 1
+            out.append(np.array(c["center"], float) + c["radius"] * (x[keep, None] * a + y[keep, None] * b)
+                       + c["length"] * z[keep, None] * axis)
+    return np.concatenate(out)
+
+
+def with_dem_walls(scene: dict, groups: list[dict], what: str = "the YADE script has no facets") -> dict:
+    """The scene with a mesh wall per group (turning groups with their rotation) after its own walls,
+    validated; `what` says why there are none, if there are none."""
+    if not groups:
+        raise SceneError(f"dem.walls_to_liquid is set but {what}")
+    liquid_points = region_points(scene)
+    raw = {k: v for k, v in scene.items()}
+    walls = list(scene["walls"])
+    for k, group in enumerate(groups):
+        vertices, triangles = weld(group["corners"])
+        wall = {"name": group.get("name", f"dem_facets_{k}"),
+                "mesh": {"vertices": vertices.tolist(), "triangles": oriented(vertices, triangles, liquid_points).tolist(),
+                         "liquid_side": "outside"}}  # outside = the side the (oriented) triangles face
+        motion = group.get("motion")
+        if motion is not None:
+            wall["rotation"] = {"centre": motion["centre"], "axis": motion["axis"], "omega": motion["omega"],
+                                "ramp_time": 0.0, "start_time": 0.0, "stop_time": None}
+        walls.append(wall)
+    raw["walls"] = walls
+    return validate(raw)

@@ -1,0 +1,109 @@
+"""Mesh walls that go where the DEM moves them (LIGGGHTS' `fix mesh/surface` under `fix move/mesh`; issue 15).
+
+The DEM reports each mesh's rigid pose with every exchange (x = R p + T, p the mesh as captured at the
+first run's set-up; coupling/liggghts/mesh_walls.hpp), valid at the end of the DEM step the liquid is
+about to take. Between two reports the wall moves by the screw motion that takes the first pose to the
+second (Chasles: a turn about one axis and a slide along it, both at constant rate), so the liquid's
+sub-steps see it in between, and the contact law sees that motion's rigid velocity. A constant rotation
+about a fixed axis (move/mesh rotate, rotate/variable within a step) and a translation (linear, wiggle
+within a step) are screw motions: the liquid's wall is where LIGGGHTS' mesh is, with its velocity, to
+round-off."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphdem.coupling.drivers import Driver
+from sphdem.liquid.wall_motion import rotation_matrix
+
+# A rigid motion's rms misfit is round-off (1e-16 of the size, times the moments' cancellation); a
+# deforming mesh misses its rigid fit by far more.
+RIGID_MISFIT = 1e-7
+# A mesh that has moved by more than this fraction of its size is moving.
+MOVED = 1e-9
+
+
+def rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """The axis times the angle [rad] of a rotation matrix (the inverse of Rodrigues' formula)."""
+    cos_angle = min(1.0, max(-1.0, 0.5 * (np.trace(rotation) - 1.0)))
+    angle = math.acos(cos_angle)
+    skew = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    if angle < 1e-6:  # sin(angle) ~ angle: the skew part is 2 angle axis
+        return 0.5 * skew
+    if math.pi - angle < 1e-6:
+        raise ValueError("a mesh turned by half a turn within one DEM step: the liquid cannot follow it")
+    return angle / (2.0 * math.sin(angle)) * skew
+
+
+class FollowedWalls(Driver):
+    """`walls`: (engine wall index, WallPrimitive at the captured pose, DEM name) per mesh, in report
+    order; `dummy_particles`: the liquid's walls are dummy particles, which cannot follow a moving mesh."""
+
+    def __init__(self, walls: list, dummy_particles: bool):
+        self.walls = walls
+        self.dummy_particles = dummy_particles
+        identity = [(np.eye(3), np.zeros(3))] * len(walls)
+        self.before, self.after = list(identity), list(identity)  # poses at t_before, t_after
+        self.t_before = self.t_after = 0.0
+
+    def report(self, poses: np.ndarray, t: float) -> None:
+        """The DEM's poses (k, 14: R row-major, T [m], rms misfit [m], size [m]) at time t [s]."""
+        poses = np.asarray(poses, float).reshape(-1, 14)
+        if len(poses) != len(self.walls):
+            raise ValueError(f"the DEM reported {len(poses)} mesh poses for {len(self.walls)} mesh walls")
+        new = []
+        for (index, _, name), row in zip(self.walls, poses):
+            rotation, translation, misfit, size = row[:9].reshape(3, 3), row[9:12], row[12], row[13]
+            if misfit > RIGID_MISFIT * max(size, 1e-300):
+                raise ValueError(f"fix {name} mesh/surface deforms ({misfit:.3g} m rms off its rigid motion, mesh "
+                                 f"size {size:.3g} m): the liquid follows meshes that move rigidly only")
+            moved = (np.abs(rotation - np.eye(3)).max() * size + np.abs(translation).max()) > MOVED * max(size, 1e-300)
+            if moved and self.dummy_particles:
+                raise ValueError(f"fix {name} mesh/surface moves, but the liquid's walls are dummy particles, which "
+                                 "cannot follow a moving wall: set wall_model.type = 'spring_dashpot'")
+            new.append((rotation.copy(), translation.copy()))
+        if t > self.t_after:
+            self.before, self.t_before = self.after, self.t_after
+        else:  # the same time again (a new run's set-up, the start): no motion in between
+            self.before, self.t_before = new, t
+        self.after, self.t_after = new, t
+
+    def attach(self, sim, result_file, first_wall: int, resume: bool) -> None:
+        self.move(sim, sim.time)
+
+    def move(self, sim, t: float) -> None:
+        span = self.t_after - self.t_before
+        s = 1.0 if span <= 0 else min(1.0, max(0.0, (t - self.t_before) / span))
+        for (index, w, _), (ra, ta), (rb, tb) in zip(self.walls, self.before, self.after):
+            screw = Screw(rb @ ra.T, tb - rb @ ra.T @ ta)
+            w.axes = screw.rotation(s) @ ra
+            w.point = screw.apply(s, ta)
+            w.rotation_centre = screw.centre
+            w.velocity = screw.slide / span if span > 0 else np.zeros(3)
+            w.angular_velocity = screw.angle * screw.axis / span if span > 0 else np.zeros(3)
+            sim.set_wall(index, w)
+
+
+class Screw:
+    """The rigid map x -> R x + d as a turn by `angle` about `axis` through `centre` and a `slide` along
+    the axis; `apply(s, x)` moves x by the fraction s of it."""
+
+    def __init__(self, rotation: np.ndarray, translation: np.ndarray):
+        turn = rotation_vector(rotation)
+        self.angle = float(np.linalg.norm(turn))
+        self.axis = turn / self.angle if self.angle > 1e-12 else np.array([0.0, 0.0, 1.0])
+        if self.angle <= 1e-12:  # a translation
+            self.angle, self.slide, self.centre = 0.0, np.asarray(translation, float), np.zeros(3)
+            return
+        self.slide = float(translation @ self.axis) * self.axis
+        across = translation - self.slide
+        # The axis passes through the point the turn alone would take to itself shifted by `across`: on the
+        # chord's perpendicular bisector, |across| / 2 cot(angle / 2) from its middle.
+        self.centre = 0.5 * (across + np.cross(self.axis, across) / math.tan(0.5 * self.angle))
+
+    def rotation(self, s: float) -> np.ndarray:
+        return rotation_matrix(self.axis, s * self.angle)
+
+    def apply(self, s: float, x: np.ndarray) -> np.ndarray:
+        return self.rotation(s) @ (np.asarray(x, float) - self.centre) + self.centre + s * self.slide
