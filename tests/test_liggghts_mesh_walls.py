@@ -182,3 +182,46 @@ def test_between_two_poses_the_wall_takes_the_screw_motion_that_joins_them():
     x = np.array([0.05, 0.02, 0.01])  # any point: the rigid velocity field is the helix's
     expected = climb * axis + np.cross(omega * axis, x - pivot)
     assert np.abs(velocity + np.cross(angular, x - centre) - expected).max() < 1e-10
+
+
+def test_a_mesh_whose_triangles_disagree_on_their_side_is_made_consistent():
+    # LIGGGHTS and YADE contacts are two-sided, so a DEM mesh may list its triangles' corners either way
+    # round. A closed box with every other triangle flipped: made consistent, then oriented by the liquid's
+    # points, it is the box again (the liquid inside), exactly.
+    from sphdem import _core
+    from sphdem.coupling.dem_walls import consistent, oriented
+    v, t = box_mesh([0, 0, 0], [0.1, 0.1, 0.3])
+    mixed = t.copy()
+    mixed[::2] = mixed[::2, ::-1]
+    assert np.array_equal(np.sort(consistent(mixed), axis=None), np.sort(t, axis=None))
+    inside = np.random.default_rng(3).uniform([0.01, 0.01, 0.01], [0.09, 0.09, 0.29], (50, 3))
+    fixed = _core.TriangleMesh(v, oriented(v, mixed, inside))
+    reference = _core.TriangleMesh(v, t[:, ::-1])  # the box facing inwards: liquid inside
+    probe = np.random.default_rng(5).uniform(-0.1, 0.4, (300, 3))
+    assert np.abs(fixed.signed_distances(probe) - reference.signed_distances(probe)).max() < 1e-15
+
+
+DRUM = REPO / "studies" / "mesh_drum"
+
+
+def test_a_liggghts_script_with_a_turning_mesh_drum_keeps_its_liquid_inside(tmp_path):
+    # studies/mesh_drum: an ordinary LIGGGHTS script (a 256-triangle STL drum with four lifters, turned by
+    # move/mesh at 2 rad/s; 180 spheres falling into the liquid), run by the one command its header gives.
+    # CI runs 0.05 s (500 DEM steps); the documented 0.5 s run is in docs/liggghts.md.
+    out = tmp_path / "drum.h5"
+    proc = subprocess.run([sys.executable, "-m", "sphdem", "liggghts", str(DRUM / "drum.in"), "--var", "time", "0.05",
+                           "--var", "out", str(out), "--screen", str(tmp_path / "screen")],
+                          cwd=REPO, capture_output=True, text=True, timeout=600, env=environment())
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-3000:]
+    assert "walls from LIGGGHTS: drum (256 triangles, moving)" in log
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "completed"
+        snaps = f["snapshots"]
+        last = snaps[sorted(snaps, key=lambda k: snaps[k].attrs["time"])[-1]]
+        x, t = last["position"][()], last.attrs["time"]
+    assert t == pytest.approx(0.05)
+    # Inside the drum (radius 0.1 m, z from 0 to 0.06 m) by at least a quarter spacing: the spring-dashpot
+    # contact acts within dx/2 = 2.5 mm of the wall.
+    radius = np.hypot(x[:, 0], x[:, 1])
+    assert radius.max() < 0.1 - 0.25 * 0.005 and x[:, 2].min() > 0.25 * 0.005 and x[:, 2].max() < 0.06 - 0.25 * 0.005

@@ -159,6 +159,7 @@ PYBIND11_MODULE(_liggghts, m) {
     d["gather_s"] = t.gather_s;
     d["liquid_s"] = t.liquid_s;
     d["wait_s"] = t.wait_s;
+    d["mesh_s"] = t.mesh_s;
     return d;
   });
 }

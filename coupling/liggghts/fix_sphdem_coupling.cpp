@@ -121,6 +121,7 @@ void FixSphdemCoupling::exchange(bool advance) {
   const double* radius = atom->radius;
   double** f_now = atom->f;
   if (wants_meshes_) {
+    const auto t_mesh = std::chrono::steady_clock::now();
     const std::vector<MeshPose> poses = mesh_walls_.poses(world);  // collective; rank 0 gets them
     mesh_poses_.clear();
     for (const MeshPose& p : poses) {
@@ -129,6 +130,7 @@ void FixSphdemCoupling::exchange(bool advance) {
       mesh_poses_.push_back(p.rms_misfit);
       mesh_poses_.push_back(p.size);
     }
+    timing.mesh_s += seconds_since(t_mesh);
   }
   local_.clear();
   for (int i = 0; i < nlocal; ++i)

@@ -56,6 +56,7 @@ struct ExchangeTimings {
   double gather_s = 0.0;      // packing, gathering, sorting, scattering, adding forces [s]
   double liquid_s = 0.0;      // inside the Exchange (rank 0; liquid step + coupling physics) [s]
   double wait_s = 0.0;        // ranks > 0: waiting for rank 0's liquid [s]
+  double mesh_s = 0.0;        // fitting the meshes' poses (walls_to_liquid; part of gather_s) [s]
 };
 // Timings of the fix with this ID on this rank (zeros for an unknown ID).
 ExchangeTimings exchange_timings(const std::string& fix_id);

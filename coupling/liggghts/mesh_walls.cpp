@@ -11,6 +11,7 @@
 #include "fix_mesh_surface.h"
 #include "lammps.h"
 #include "modify.h"
+#include "tri_mesh.h"
 
 namespace sphdem::liggghts {
 namespace {
@@ -98,12 +99,14 @@ std::vector<MeshPose> MeshWalls::poses(MPI_Comm world) {
       throw std::runtime_error("fix " + ref.fix_id + " mesh/surface was removed, but the liquid has it as a wall");
     double* s = &sums[m * kMoments];
     const int owned = mesh->sizeLocal();
+    // Every mesh/surface style holds a TriMesh, whose inline accessors avoid a virtual call per node.
+    LAMMPS_NS::TriMesh* tri = static_cast<LAMMPS_NS::FixMeshSurface*>(modify->fix[index])->triMesh();
     for (int i = 0; i < owned; ++i) {
-      const double* p_nodes = &ref.corners[std::size_t(mesh->id_slow(i) - ref.min_id) * 9];
+      const double* p_nodes = &ref.corners[std::size_t(tri->id(i) - ref.min_id) * 9];
       for (int j = 0; j < 3; ++j) {
         double q[3], p[3];
-        mesh->node_slow(i, j, q);
         // About the captured centroid: moments of O(size), not of O(distance from the origin).
+        tri->node(i, j, q);
         for (int c = 0; c < 3; ++c) p[c] = p_nodes[j * 3 + c] - ref.centroid[c], q[c] -= ref.centroid[c];
         s[0] += 1.0;
         for (int c = 0; c < 3; ++c) s[1 + c] += p[c], s[4 + c] += q[c];

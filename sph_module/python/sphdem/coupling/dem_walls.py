@@ -3,7 +3,9 @@ for either backend: YADE's facets grouped by the engine that turns them (sphdem/
 LIGGGHTS' `fix mesh/surface` meshes (sphdem/liggghts/liquid.py), so a script describes its walls once.
 
 A group is {"name", "corners": (n, 3, 3) [m], "motion": None or a walls[k].rotation dict}. DEM triangles
-have no liquid side: each connected piece of a group is oriented so that most of the liquid's regions lie
+have no liquid side, and their order of corners need not agree from one triangle to the next (LIGGGHTS
+and YADE contacts are two-sided): each connected piece is first made consistent (neighbours run their
+shared edge in opposite directions), then oriented so that most of the liquid's regions lie
 on its liquid side (a mill's drum and its end caps: inside; an impeller amid the liquid: outside, even
 where it stands at a region's centre)."""
 from __future__ import annotations
@@ -42,10 +44,44 @@ def _pieces(triangles: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(roots == r) for r in np.unique(roots)]
 
 
+def consistent(triangles: np.ndarray) -> np.ndarray:
+    """The triangles with the corner order of each edge-connected piece made to agree with its first
+    triangle's: across every edge shared by two triangles the two run it in opposite directions. An edge
+    of three or more triangles (not a surface there) joins nothing."""
+    tris = np.array(triangles, copy=True)
+    edges: dict[tuple[int, int], list[int]] = {}
+    for k, (a, b, c) in enumerate(tris):
+        for u, v in ((a, b), (b, c), (c, a)):
+            edges.setdefault((min(u, v), max(u, v)), []).append(k)
+    done = np.zeros(len(tris), bool)
+    for seed in range(len(tris)):
+        if done[seed]:
+            continue
+        done[seed] = True
+        stack = [seed]
+        while stack:
+            k = stack.pop()
+            a, b, c = tris[k]
+            for u, v in ((a, b), (b, c), (c, a)):
+                sharing = edges[(min(u, v), max(u, v))]
+                if len(sharing) != 2:
+                    continue
+                j = sharing[0] if sharing[1] == k else sharing[1]
+                if done[j]:
+                    continue
+                x, y, z = tris[j]
+                if (u, v) in ((x, y), (y, z), (z, x)):  # runs the edge the same way: the other side faces out
+                    tris[j] = tris[j][::-1]
+                done[j] = True
+                stack.append(j)
+    return tris
+
+
 def oriented(vertices: np.ndarray, triangles: np.ndarray, liquid_points: np.ndarray) -> np.ndarray:
-    """The triangles with each connected piece turned so that most of liquid_points ((n, 3) or one point)
-    lie on its liquid side."""
+    """The triangles, each connected piece made consistent and turned so that most of liquid_points ((n, 3)
+    or one point) lie on its liquid side."""
     points = np.atleast_2d(np.asarray(liquid_points, float))
+    triangles = consistent(triangles)
     out = triangles.copy()
     for piece in _pieces(triangles):
         mesh = _core.TriangleMesh(vertices, np.ascontiguousarray(triangles[piece]))

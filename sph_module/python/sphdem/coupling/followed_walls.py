@@ -17,9 +17,11 @@ import numpy as np
 from sphdem.coupling.drivers import Driver
 from sphdem.liquid.wall_motion import rotation_matrix
 
-# A rigid motion's rms misfit is round-off (1e-16 of the size, times the moments' cancellation); a
-# deforming mesh misses its rigid fit by far more.
-RIGID_MISFIT = 1e-7
+# The rms misfit comes from moments of size^2 whose difference cancels: for a rigid motion it is round-off
+# of order sqrt(1e-16) = 1e-8 of the size (measured: 1e-7 for LIGGGHTS' turning 256-triangle drum after
+# 550 steps, whose nodes also carry the mover's own round-off). A mesh is taken as deforming when it
+# misses its rigid fit by more than 1e-5 of its size (1 um on a 0.1 m mesh).
+RIGID_MISFIT = 1e-5
 # A mesh that has moved by more than this fraction of its size is moving.
 MOVED = 1e-9
 

@@ -28,7 +28,9 @@ def statistics(fix: liquid.LiquidOfFix, wall: float, ranks: int) -> dict:
     return {"backend": "liggghts", "ranks": ranks, "steps": t["steps"], "solids": t["spheres"],
             "dt": fix.scene["dem"]["dt"], "wall_seconds": wall, "liquid_seconds": t["liquid_s"] - fix.diagnostics_s,
             "diagnostics_seconds": fix.diagnostics_s,  # overlap sampling (YADE's is outside its engine times)
-            "exchange_seconds": t["gather_s"], "dem_seconds": max(0.0, wall - t["liquid_s"] - t["gather_s"]),
+            "exchange_seconds": t["gather_s"],
+            "mesh_pose_seconds": t["mesh_s"],  # the rigid fits of walls_to_liquid meshes (within exchange_seconds)
+            "dem_seconds": max(0.0, wall - t["liquid_s"] - t["gather_s"]),
             "max_overlap_fraction": (fix.max_overlap / (2 * float(fix.liquid.bodies[:, 6].max()))
                                      if fix.liquid.bodies is not None and len(fix.liquid.bodies) else float("nan")),
             "note": "wall_seconds and dem_seconds include LIGGGHTS' set-up (read_data, walls) and the liquid's build"}

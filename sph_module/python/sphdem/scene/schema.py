@@ -125,8 +125,10 @@ SCHEMA = {
         "dt": (None, "DEM time step [s]; required for a coupled run (the DEM's stable step depends on its "
                      "contact stiffness, which the liquid does not know); a mixer scene derives it from dem.contact"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
-        "walls_to_liquid": (False, "`sphdem yade`: the script's facets become the liquid's walls (mesh walls, "
-                                   "turned with the RotationEngine that turns them; sphdem/yade/dem_walls.py)"),
+        "walls_to_liquid": (False, "a user's DEM script's walls become the liquid's walls too (mesh walls after the "
+                                   "scene's): `sphdem yade`, its facets, turned with the RotationEngine that turns "
+                                   "them (sphdem/yade/dem_walls.py); `sphdem liggghts`, its fix mesh/surface meshes, "
+                                   "followed wherever fix move/mesh moves them (sphdem/coupling/followed_walls.py)"),
         "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/scene/mixer_contact.py); filled in by "
                           "the mixer section"),
     },
