@@ -23,6 +23,7 @@ MIXER = REPO / "studies" / "mixer" / "scene.json"
 TINY = ["mixer.vessel_diameter=0.2", "mixer.vessel_height=0.2", "mixer.blade_length=0.096",
         "mixer.blade_height=0.0225", "mixer.solid_count=250", "mixer.start_time=0.05", "mixer.ramp_time=0.1",
         "mixer.rve_size=[0.06,0.06,0.06]", "mixer.record_interval=0.025", "time.end=0.3"]
+WET = ["mixer.liquid_placement=in_bed", "mixer.liquid_content=0.3"]
 
 
 def frontend(tmp_path, text, *extra):
@@ -152,13 +153,19 @@ def test_paraview_opens_the_tracked_spheres(settling_runs):
 def tiny_mixers(tmp_path_factory):
     d = tmp_path_factory.mktemp("lmixer")
     bed = [f"mixer.packing_file={d / 'bed.npz'}"]
-    runs = {name: d / f"{name}.h5" for name in ("one", "two", "seed2", "yade")}
+    runs = {name: d / f"{name}.h5" for name in ("one", "two", "seed2", "yade", "wet", "wet_dem", "wet_seed2")}
     assert run_mixer(MIXER, runs["one"], overrides_from(TINY + bed), timeout_s=600, plots=False, dem="liggghts") == 0
     assert run_mixer(MIXER, runs["two"], overrides_from(TINY + bed), timeout_s=600, plots=False, dem="liggghts", ranks=2) == 0
     # Another seed: another fill (its own bed) and another liquid thinning, for the run-to-run scatter.
     assert run_mixer(MIXER, runs["seed2"], overrides_from(TINY + ["mixer.seed=2", f"mixer.packing_file={d / 'bed2.npz'}"]),
                      timeout_s=600, plots=False, dem="liggghts") == 0
     assert run_mixer(MIXER, runs["yade"], overrides_from(TINY + bed + ["mixer.refill=never"]), timeout_s=600, plots=False) == 0
+    # The liquid in the bed's pores, where the blades sweep it (on top of the tiny bed it never meets them),
+    # with the scene's blade boxes and with the blades from LIGGGHTS' mesh (mixer.blades_from_dem).
+    wet = TINY + WET + ["mixer.refill=never"]
+    for name, extra in (("wet", bed), ("wet_dem", bed + ["mixer.blades_from_dem=true"]),
+                        ("wet_seed2", ["mixer.seed=2", f"mixer.packing_file={d / 'bed2.npz'}"])):
+        assert run_mixer(MIXER, runs[name], overrides_from(wet + extra), timeout_s=600, plots=False, dem="liggghts") == 0
     return runs
 
 
@@ -200,6 +207,37 @@ def test_tiny_mixer_mixes_alike_under_yade_and_liggghts(tiny_mixers):
     from sphdem.analysis.backend_agreement import compare
     r = compare([tiny_mixers["one"], tiny_mixers["seed2"]], [tiny_mixers["yade"]], start_time=0.05, k_sigma=3.0)
     assert r["seed_difference_rms"] > 0, "two seeds gave identical curves: the scatter estimate is void"
+    assert r["agree"], {k: r[k] for k in ("seed_difference_rms", "backend_difference_rms", "band")}
+
+
+def test_tiny_mixer_with_its_blades_from_liggghts_mesh_mixes_as_with_the_scenes_blades(tiny_mixers):
+    # Issue 15 test 4c: the built-in mixer with the liquid's blades taken from the DEM (LIGGGHTS' blade mesh,
+    # its mid-planes, as sheets blade_thickness thick, followed as move/mesh turns them) against the blade
+    # boxes the scene turns on the schedule, same bed. The sheet reaches half its thickness past the plate's edges,
+    # so the runs differ (measured: by 1.3e-4 m of the solids by 0.3 s) and agreement is statistical: within
+    # 3 sigma of two seeds' scatter (measured: difference RMS 0.020 of xi against a band of 0.105).
+    from sphdem.analysis.backend_agreement import compare
+    from sphdem.scene.mixer_geometry import MixerGeometry
+    with h5py.File(tiny_mixers["wet_dem"], "r") as f:
+        scene = json.loads(f.attrs["scene"])
+        sheets = [w for w in scene["walls"] if w["name"] == "sphdem_blades"]
+        assert len(sheets) == 1 and sheets[0]["mesh"]["liquid_side"] == "both"
+        assert sheets[0]["mesh"]["thickness"] == scene["mixer"]["blade_thickness"]
+        geo = MixerGeometry.from_scene(scene["mixer"])
+        g = f["mixer"]
+        gaps = [float(geo.distance_to_blades(g["liquid_position"][k], g["blade_angle"][k], mid_plane=True).min())
+                for k in range(len(g["time"]))]
+        dem_solids = g["solid_position"][:]
+    with h5py.File(tiny_mixers["wet"], "r") as f:
+        assert not any(w["name"] == "sphdem_blades" for w in json.loads(f.attrs["scene"])["walls"])
+        box_solids = f["mixer/solid_position"][:]
+    assert np.max(np.abs(dem_solids - box_solids)) > 0  # the liquid met the blades (and the rims differ)
+    # The liquid keeps the spring-dashpot contact distance (dx/2) from the sheet's faces, as from the boxes'
+    # (measured: 11.8 mm of the 12 mm, dx/2 + thickness/2, in both runs).
+    reach = 0.5 * scene["liquid"]["particle_spacing"] + 0.5 * scene["mixer"]["blade_thickness"]
+    assert min(gaps) > 0.9 * reach, (min(gaps), reach)
+    r = compare([tiny_mixers["wet"], tiny_mixers["wet_seed2"]], [tiny_mixers["wet_dem"]], start_time=0.05, k_sigma=3.0)
+    assert r["seed_difference_rms"] > 0
     assert r["agree"], {k: r[k] for k in ("seed_difference_rms", "backend_difference_rms", "band")}
 
 

@@ -2,6 +2,7 @@
 for, exactly where the mesh is exact (a box) and to its chord error where it is not (a cylinder), and the
 liquid at rest in a mesh tank against the same tank of analytic walls."""
 import math
+import re
 import struct
 
 import numpy as np
@@ -130,7 +131,7 @@ def mesh_tank(kind: str, **spec) -> dict:
 @pytest.mark.parametrize("spec,message", [
     ({"triangles": [[0, 1, 2], [0, 0, 1]]}, "walls[0].mesh': parameter 'mesh triangle 1 area'"),
     ({"triangles": [[0, 1, 9]]}, "mesh triangle 0 vertex index' = 9: must lie in [0, 8)"),
-    ({"liquid_side": "left"}, "'walls[0].mesh.liquid_side' = 'left': must be 'inside' or 'outside'"),
+    ({"liquid_side": "left"}, "'walls[0].mesh.liquid_side' = 'left': must be 'inside', 'outside' or 'both'"),
     ({"vertices": None}, "must give either 'stl' or both 'vertices' and 'triangles'"),
     ({"stl": "no_such.stl", "vertices": None, "triangles": None}, "'walls[0].mesh.stl' = 'no_such.stl': no such file"),
 ])
@@ -294,3 +295,46 @@ def test_an_open_drum_with_loose_caps_knows_inside_from_outside():
     overhang = (r > radius) & (points[:, 2] > 0) & (points[:, 2] < length) & np.all(np.abs(points[:, :2]) < cap, axis=1)
     clear = outside & far & ~overhang
     assert clear.sum() > 500 and np.all(d[clear] < 0), int((d[clear] >= 0).sum())
+
+
+def test_a_sheet_is_a_plate_of_its_thickness_seen_from_both_sides():
+    # Two triangles on z = 0 as a 4 mm sheet (a blade the DEM sees as its mid-plane) against the analytic
+    # 4 mm box: the same exact distance wherever the nearest point lies on a face (|x|, |y| within the
+    # plate), from above and from below. Beyond a rim the sheet is rounded: it reaches half its thickness
+    # h past the mid-surface's edge, where the box ends at the edge, so there it is up to h nearer.
+    half = 0.002
+    v = np.array([[-0.05, -0.05, 0], [0.05, -0.05, 0], [0.05, 0.05, 0], [-0.05, 0.05, 0.0]])
+    sheet = _core.TriangleMesh(v, np.array([[0, 1, 2], [0, 2, 3]], np.int32), sheet_thickness=2 * half)
+    assert sheet.sheet_thickness == 2 * half
+    rng = np.random.default_rng(2)
+    faces = rng.uniform([-0.05, -0.05, -0.02], [0.05, 0.05, 0.02], (2000, 3))
+    faces = faces[np.abs(faces[:, 2]) > half]
+    box = lambda p: box_outside_distance(p, [-0.05, -0.05, -half], [0.05, 0.05, half])  # noqa: E731
+    assert np.abs(sheet.signed_distances(faces) - box(faces)).max() < 1e-15
+    rims = rng.uniform([0.05, -0.04, -0.01], [0.06, 0.04, 0.01], (500, 3))
+    gap = sheet.signed_distances(rims) - box(rims)
+    assert gap.max() < 1e-15 and gap.min() >= -half - 1e-15 and gap.min() < -0.9 * half
+    inside = np.array([[0.0, 0.0, 0.0005], [0.01, 0.0, -0.001]])  # within the plate: penetrated
+    assert sheet.signed_distances(inside) == pytest.approx([-0.0015, -0.001], abs=1e-15)
+    (above,), (below,) = sheet.contacts(np.array([0, 0, 0.005]), 0.004), sheet.contacts(np.array([0, 0, -0.005]), 0.004)
+    assert above[0] == pytest.approx(0.003) and below[0] == pytest.approx(0.003)
+    assert above[1].tolist() == [0, 0, 1] and below[1].tolist() == [0, 0, -1]  # pushed away on either side
+    assert sheet.signed_distances(np.array([[0, 0, 0.5]]), 0.01)[0] == 0.01  # beyond the cap: liquid
+
+
+@pytest.mark.parametrize("mesh,wall_model,message", [
+    ({"liquid_side": "both"}, "spring_dashpot", "'walls[0].mesh.thickness' = 0.0: must be > 0 [m] with liquid_side 'both'"),
+    ({"thickness": 0.004}, "spring_dashpot", "'walls[0].mesh.thickness' = 0.004: must be > 0 [m] with liquid_side 'both' (a sheet), and 0 otherwise"),
+    ({"liquid_side": "both", "thickness": 0.004}, "dummy_particles", "a sheet ('tank', liquid_side 'both') needs 'spring_dashpot'"),
+])
+def test_bad_sheets_are_named(mesh, wall_model, message):
+    from conftest import REPO
+    import json
+    from sphdem import scene as scene_mod
+    raw = json.loads((REPO / "studies" / "hydrostatic" / "scene.json").read_text())
+    wall = mesh_tank("box")
+    wall["mesh"].update(mesh)
+    raw["walls"] = [wall]
+    raw["wall_model"] = {"type": wall_model}
+    with pytest.raises(SceneError, match=re.escape(message)):
+        scene_mod.validate(raw)

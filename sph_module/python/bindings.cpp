@@ -109,16 +109,19 @@ PYBIND11_MODULE(_core, m) {
       "A triangle mesh wall surface; the liquid is on the side its triangles face (counter-clockwise seen "
       "from the liquid)")
       .def(py::init([](py::array_t<double, py::array::c_style | py::array::forcecast> vertices,
-                       py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> triangles) {
+                       py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> triangles,
+                       double sheet_thickness) {
              if (vertices.ndim() != 2 || vertices.shape(1) != 3)
                throw ParameterError("mesh vertices must be an (n, 3) array [m]");
              if (triangles.ndim() != 2 || triangles.shape(1) != 3)
                throw ParameterError("mesh triangles must be an (m, 3) array of vertex indices");
              return std::make_shared<TriangleMesh>(
                  std::vector<double>(vertices.data(), vertices.data() + vertices.size()),
-                 std::vector<std::int32_t>(triangles.data(), triangles.data() + triangles.size()));
+                 std::vector<std::int32_t>(triangles.data(), triangles.data() + triangles.size()), sheet_thickness);
            }),
-           py::arg("vertices"), py::arg("triangles"))
+           py::arg("vertices"), py::arg("triangles"), py::arg("sheet_thickness") = 0.0,
+           "sheet_thickness [m]: 0 for a one-sided surface, > 0 for a two-sided plate of that thickness whose "
+           "mid-surface the triangles are")
       .def("signed_distances", [](const TriangleMesh& mesh, py::array_t<double, py::array::c_style | py::array::forcecast> points,
                                   double max_distance) {
              if (points.ndim() != 2 || points.shape(1) != 3) throw ParameterError("points must be an (n, 3) array [m]");
@@ -150,6 +153,7 @@ PYBIND11_MODULE(_core, m) {
            "as the spring-dashpot wall law sees them")
       .def_property_readonly("triangle_count", &TriangleMesh::triangle_count)
       .def_property_readonly("closed", &TriangleMesh::closed)
+      .def_property_readonly("sheet_thickness", &TriangleMesh::sheet_thickness, "[m]; 0: one-sided")
       .def_property_readonly("enclosed_volume", &TriangleMesh::enclosed_volume, "[m^3], > 0 when the triangles face outwards")
       .def_property_readonly("cell_width", &TriangleMesh::cell_width, "[m]")
       .def_property_readonly("bounds", [](const TriangleMesh& mesh) {

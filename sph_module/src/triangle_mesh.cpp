@@ -11,8 +11,10 @@
 
 namespace sphdem {
 
-TriangleMesh::TriangleMesh(std::vector<double> vertices, std::vector<std::int32_t> triangles)
-    : vertices_(std::move(vertices)), triangles_(std::move(triangles)) {
+TriangleMesh::TriangleMesh(std::vector<double> vertices, std::vector<std::int32_t> triangles, double sheet_thickness)
+    : vertices_(std::move(vertices)), triangles_(std::move(triangles)), half_thickness_(0.5 * sheet_thickness) {
+  if (!(sheet_thickness >= 0.0) || !std::isfinite(sheet_thickness))
+    throw_parameter("mesh sheet thickness", sheet_thickness, "must be >= 0 m (0: a one-sided surface)");
   if (vertices_.empty() || vertices_.size() % 3 != 0)
     throw_parameter("mesh vertices", double(vertices_.size()), "must be a non-empty list of 3-vectors");
   if (triangles_.empty() || triangles_.size() % 3 != 0)
@@ -198,6 +200,20 @@ bool TriangleMesh::inside_closed_surface(const Eigen::Vector3d& x) const {
 
 double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal,
                                      double max_distance) const {
+  if (half_thickness_ <= 0.0) return surface_signed_distance(x, inward_normal, max_distance);
+  // A sheet: the mid-surface's exact distance is needed up to half the thickness beyond the cap.
+  const double cap = max_distance + half_thickness_;
+  const double d = surface_signed_distance(x, inward_normal, cap);
+  if (std::abs(d) >= cap) {  // farther than the cap from the mid-surface: in the liquid, on either side
+    inward_normal.setZero();
+    return max_distance;
+  }
+  if (d < 0.0) inward_normal = -inward_normal;  // away from the mid-surface, on whichever side x is
+  return std::abs(d) - half_thickness_;
+}
+
+double TriangleMesh::surface_signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal,
+                                             double max_distance) const {
   std::int64_t c0[3];
   for (int a = 0; a < 3; ++a) c0[a] = cell_of(x, a);
   // Cells at Chebyshev ring r around x's (clamped) cell lie at least (r - 1) cell widths from x, so once
@@ -247,6 +263,19 @@ double TriangleMesh::signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& 
 }
 
 int TriangleMesh::contacts(const Eigen::Vector3d& x, double radius, Contact* out, int capacity) const {
+  if (half_thickness_ <= 0.0) return surface_contacts(x, radius, out, capacity);
+  // A sheet: the mid-surface's touches within radius + half the thickness, each seen from x's side.
+  const int n = surface_contacts(x, radius + half_thickness_, out, capacity);
+  int kept = 0;
+  for (int k = 0; k < n; ++k) {
+    const double gap = std::abs(out[k].gap) - half_thickness_;
+    if (gap >= radius) continue;
+    out[kept++] = Contact{gap, out[k].gap < 0.0 ? Eigen::Vector3d(-out[k].normal) : out[k].normal};
+  }
+  return kept;
+}
+
+int TriangleMesh::surface_contacts(const Eigen::Vector3d& x, double radius, Contact* out, int capacity) const {
   // Touches come in two kinds: a perpendicular foot on a triangle (x - q along its normal: the point
   // faces it) and the closest point on a triangle's rim (an edge or a vertex). Rim points only count when
   // no foot does, and then only the nearest: around a concave surface the neighbouring triangles' rims are

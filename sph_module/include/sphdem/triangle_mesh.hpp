@@ -14,6 +14,12 @@
 // few dummy layers). Farther from the surface it answers +-max_distance with a zero normal and the side
 // found by the parity of a ray's crossings (closed) or the winding number (open: the pseudo-normal of a
 // loose part, say an end cap standing out beyond a drum, would put the space beside it in front).
+//
+// A sheet (sheet_thickness > 0) is a plate of that thickness whose mid-surface the triangles are: the
+// liquid is on both sides, the distance is the unsigned distance from the triangles less half the
+// thickness, and its normal points from the nearest point of the mid-surface to x (a mixer blade that
+// the DEM sees as its mid-plane; its rims are rounded, reaching half the thickness past the mid-surface's
+// edge, where a box of the plate's size would end at it).
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -25,9 +31,10 @@ namespace sphdem {
 
 class TriangleMesh {
  public:
-  // vertices: 3 per vertex [m]; triangles: 3 vertex indices per triangle. Refuses (ParameterError) an
-  // empty mesh, an index out of range, and degenerate (zero-area) triangles.
-  TriangleMesh(std::vector<double> vertices, std::vector<std::int32_t> triangles);
+  // vertices: 3 per vertex [m]; triangles: 3 vertex indices per triangle; sheet_thickness [m]: 0 for a
+  // one-sided surface, > 0 for a two-sided sheet. Refuses (ParameterError) an empty mesh, an index out of
+  // range, degenerate (zero-area) triangles and a negative thickness.
+  TriangleMesh(std::vector<double> vertices, std::vector<std::int32_t> triangles, double sheet_thickness = 0.0);
 
   // Signed distance of x [m] (> 0 on the liquid side) and the unit normal into the liquid there (the
   // distance's gradient: from the closest point towards x on the liquid side).
@@ -50,6 +57,7 @@ class TriangleMesh {
   // (> 0 when the triangles face outwards: the liquid is outside).
   bool closed() const { return closed_; }
   double enclosed_volume() const { return volume_; }
+  double sheet_thickness() const { return 2.0 * half_thickness_; }
 
   std::size_t triangle_count() const { return triangles_.size() / 3; }
   std::size_t vertex_count() const { return vertices_.size() / 3; }
@@ -62,6 +70,9 @@ class TriangleMesh {
   Eigen::Vector3d vertex(std::int32_t v) const {
     return Eigen::Vector3d(vertices_[3 * v], vertices_[3 * v + 1], vertices_[3 * v + 2]);
   }
+  // The one-sided surface's signed distance and touches (a sheet's are taken from them).
+  double surface_signed_distance(const Eigen::Vector3d& x, Eigen::Vector3d& inward_normal, double max_distance) const;
+  int surface_contacts(const Eigen::Vector3d& x, double radius, Contact* out, int capacity) const;
   void build_pseudo_normals();
   void build_grid();
   std::int64_t cell_of(const Eigen::Vector3d& x, int axis) const;
@@ -93,6 +104,7 @@ class TriangleMesh {
   Eigen::AlignedBox3d bounds_;
   bool closed_ = false;
   double volume_ = 0.0;
+  double half_thickness_ = 0.0;  // > 0: a two-sided sheet
   // Cell grid over the bounds: each cell lists the triangles whose bounding box overlaps it.
   double cell_width_ = 1.0;
   int cells_[3] = {1, 1, 1};

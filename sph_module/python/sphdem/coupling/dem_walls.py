@@ -121,15 +121,25 @@ def with_dem_walls(scene: dict, groups: list[dict], what: str = "the YADE script
     liquid_points = region_points(scene)
     raw = {k: v for k, v in scene.items()}
     walls = list(scene["walls"])
+    sheets = scene["dem"].get("wall_sheets", {})
     for k, group in enumerate(groups):
         vertices, triangles = weld(group["corners"])
-        wall = {"name": group.get("name", f"dem_facets_{k}"),
-                "mesh": {"vertices": vertices.tolist(), "triangles": oriented(vertices, triangles, liquid_points).tolist(),
-                         "liquid_side": "outside"}}  # outside = the side the (oriented) triangles face
+        name = group.get("name", f"dem_facets_{k}")
+        if name in sheets:  # a plate's mid-surface: the liquid on both sides, no orientation
+            mesh = {"vertices": vertices.tolist(), "triangles": triangles.tolist(), "liquid_side": "both",
+                    "thickness": sheets[name]}
+        else:  # outside = the side the (oriented) triangles face
+            mesh = {"vertices": vertices.tolist(), "triangles": oriented(vertices, triangles, liquid_points).tolist(),
+                    "liquid_side": "outside"}
+        wall = {"name": name, "mesh": mesh}
         motion = group.get("motion")
         if motion is not None:
             wall["rotation"] = {"centre": motion["centre"], "axis": motion["axis"], "omega": motion["omega"],
                                 "ramp_time": 0.0, "start_time": 0.0, "stop_time": None}
         walls.append(wall)
+    missing = sorted(set(sheets) - {g.get("name") for g in groups})
+    if missing:
+        raise SceneError(f"scene key 'dem.wall_sheets' names {missing[0]!r}, which the DEM script has no mesh of "
+                         f"(its meshes: {', '.join(str(g.get('name')) for g in groups)})")
     raw["walls"] = walls
     return validate(raw)

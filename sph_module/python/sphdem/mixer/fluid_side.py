@@ -61,7 +61,8 @@ class MixerFluidSide(Driver):
         self.m = scene["mixer"]
         self.geo = MixerGeometry.from_scene(self.m)
         self.schedule = BladeSchedule.from_scene(self.m)
-        self.walls = blade_walls(scene)
+        # mixer.blades_from_dem: the blades are the DEM's mesh, placed by sphdem.coupling.followed_walls.
+        self.walls = [] if self.m["blades_from_dem"] else blade_walls(scene)
         bed = read_packing(scene["solids"]["packing_file"])
         self.bed_radii = bed["radii"]
         self.species = bed["species"].astype(np.int8)

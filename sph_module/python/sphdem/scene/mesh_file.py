@@ -68,7 +68,8 @@ def engine_mesh(spec: dict, where: str = "walls[].mesh") -> _core.TriangleMesh:
     """The engine's TriangleMesh of a validated mesh spec; the mesh's own errors name the scene key."""
     stl = spec.get("stl")
     key = (stl, Path(stl).stat().st_mtime_ns if stl else 0, _frozen(spec.get("vertices")),
-           _frozen(spec.get("triangles")), spec["scale"], tuple(spec["offset"]), spec["liquid_side"])
+           _frozen(spec.get("triangles")), spec["scale"], tuple(spec["offset"]), spec["liquid_side"],
+           spec.get("thickness", 0.0))
     try:
         return _engine_mesh_cached(key)
     except _core.ParameterError as err:
@@ -84,7 +85,7 @@ def _frozen(value):
 @functools.lru_cache(maxsize=8)
 def _engine_mesh_cached(key: tuple) -> _core.TriangleMesh:
     # The key holds the whole spec (and the STL file's modification time), so the spec is rebuilt from it.
-    stl, _, vertices, triangles, scale, offset, liquid_side = key
+    stl, _, vertices, triangles, scale, offset, liquid_side, thickness = key
     spec = {"stl": stl, "vertices": vertices, "triangles": triangles, "scale": scale, "offset": offset,
             "liquid_side": liquid_side}
-    return _core.TriangleMesh(*mesh_arrays(spec))
+    return _core.TriangleMesh(*mesh_arrays(spec), sheet_thickness=thickness if liquid_side == "both" else 0.0)

@@ -29,6 +29,9 @@ MIXER_SCHEMA = {
     "blade_height": (0.045, "blade plate width along its inclined face [m] (Table 3)"),
     "blade_rake_angle_deg": (135.0, "angle between blade face and direction of motion [deg] (Table 3); 90 = vertical"),
     "blade_thickness": (0.004, "thickness of the liquid's blade box [m] (DEM blades are facets)"),
+    "blades_from_dem": (False, "the liquid's blades are the DEM's blade mesh (`--dem liggghts`: its mid-plane "
+                               "triangles as a sheet blade_thickness thick, following LIGGGHTS' move/mesh), not "
+                               "boxes turned on the schedule: the built-in mixer with its walls from the DEM"),
     "blade_clearance": (0.002, "gap between floor and blade bottom edge [m]"),
     "hub_radius": (0.0, "radius where the blades start [m]"),
     "omega": (10.0, "final blade angular velocity [rad/s] (Table 3), + = counter-clockwise seen from above"),
@@ -202,6 +205,12 @@ def expand(raw: dict) -> dict:
     if cp.get("reach_update_steps", 0):
         raise SceneError("coupling.reach_update_steps must be 0 in a mixer scene: every solid is recorded each frame")
     dem = raw.setdefault("dem", {})
+    if m["blades_from_dem"]:
+        if not isinstance(m["blades_from_dem"], bool):
+            raise SceneError(f"scene key 'mixer.blades_from_dem' = {m['blades_from_dem']!r}: must be true or false")
+        # The blade mesh of the generated LIGGGHTS script (sphdem/liggghts/script.py: fix sphdem_blades).
+        dem["walls_to_liquid"] = True
+        dem["wall_sheets"] = {"sphdem_blades": float(m["blade_thickness"])}
     schedule = BladeSchedule.from_scene(m)
     contact = _fill(dem.get("contact") or {}, CONTACT_SCHEMA, "dem.contact")
     contact = resolve_contact(contact, d, float(sol["density"]), schedule.tip_speed(geo.tip_radius))

@@ -129,6 +129,8 @@ SCHEMA = {
                                    "scene's): `sphdem yade`, its facets, turned with the RotationEngine that turns "
                                    "them (sphdem/yade/dem_walls.py); `sphdem liggghts`, its fix mesh/surface meshes, "
                                    "followed wherever fix move/mesh moves them (sphdem/coupling/followed_walls.py)"),
+        "wall_sheets": ({}, "with walls_to_liquid: {DEM mesh name: thickness [m]} for meshes that are the "
+                            "mid-surfaces of plates (a blade), which the liquid then sees from both sides"),
         "contact": (None, "mixer scenes: linear spring-dashpot contact (sphdem/scene/mixer_contact.py); filled in by "
                           "the mixer section"),
     },
@@ -217,7 +219,10 @@ WALL_SHAPES = {
              "vertices": (None, "instead of stl: the vertices [[x, y, z], ...] [m before scale]"),
              "triangles": (None, "with vertices: [[i, j, k], ...], counter-clockwise seen from the side 'outside' names"),
              "liquid_side": ("outside", "'outside': the side the triangles face (outside a closed STL body: an "
-                                        "impeller, an obstacle) or 'inside' (a vessel); an open surface need not close"),
+                                        "impeller, an obstacle), 'inside' (a vessel), or 'both': a sheet, the "
+                                        "triangles the mid-surface of a plate 'thickness' thick (a blade); an open "
+                                        "surface need not close"),
+             "thickness": (0.0, "liquid_side 'both': the sheet's thickness [m] (> 0)"),
              "scale": (1.0, "factor to metres (0.001 for an STL in mm)"),
              "offset": ([0.0, 0.0, 0.0], "added to every vertex after scaling [m]")},
 }
@@ -244,9 +249,13 @@ def _mesh(spec: dict, p: str) -> dict:
         raise SceneError(f"scene key '{p}' must give either 'stl' or both 'vertices' and 'triangles'")
     out = {"stl": None, "vertices": None, "triangles": None,
            "scale": _number(spec["scale"], p + ".scale", positive=True),
-           "offset": _vector(spec["offset"], p + ".offset"), "liquid_side": spec["liquid_side"]}
-    if out["liquid_side"] not in ("inside", "outside"):
-        raise SceneError(f"scene key '{p}.liquid_side' = {out['liquid_side']!r}: must be 'inside' or 'outside'")
+           "offset": _vector(spec["offset"], p + ".offset"), "liquid_side": spec["liquid_side"],
+           "thickness": _number(spec["thickness"], p + ".thickness")}
+    if out["liquid_side"] not in ("inside", "outside", "both"):
+        raise SceneError(f"scene key '{p}.liquid_side' = {out['liquid_side']!r}: must be 'inside', 'outside' or 'both'")
+    if (out["liquid_side"] == "both") != (out["thickness"] > 0):
+        raise SceneError(f"scene key '{p}.thickness' = {out['thickness']!r}: must be > 0 [m] with liquid_side 'both' "
+                         "(a sheet), and 0 otherwise")
     if spec["stl"] is not None:
         path = Path(str(spec["stl"])).resolve()
         if not path.is_file():
@@ -380,6 +389,10 @@ def _check_wall_model(wm: dict, walls: list, liq: dict) -> None:
     if rotating and wm["type"] != "spring_dashpot":
         raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: a rotating wall ({rotating[0]!r}) needs "
                          "'spring_dashpot' (dummy particles cannot follow a rotation)")
+    sheets = [w["name"] for w in walls if "mesh" in w and w["mesh"]["liquid_side"] == "both"]
+    if sheets and wm["type"] != "spring_dashpot":
+        raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: a sheet ({sheets[0]!r}, liquid_side 'both') "
+                         "needs 'spring_dashpot' (dummy particles cannot fit inside a thin plate)")
     if not isinstance(wm["layers"], int) or wm["layers"] < 1:
         raise SceneError(f"scene key 'wall_model.layers' = {wm['layers']!r}: must be an integer >= 1")
     needed = math.ceil(2 * liq["smoothing_length_factor"])
@@ -471,6 +484,10 @@ def _check_coupling_and_dem(cp: dict, dem: dict) -> None:
         raise SceneError(f"scene key 'dem.threads' = {dem['threads']!r}: must be an integer >= 1")
     if not isinstance(dem["walls_to_liquid"], bool):
         raise SceneError(f"scene key 'dem.walls_to_liquid' = {dem['walls_to_liquid']!r}: must be true or false")
+    if not isinstance(dem["wall_sheets"], dict):
+        raise SceneError(f"scene key 'dem.wall_sheets' = {dem['wall_sheets']!r}: must be {{mesh name: thickness [m]}}")
+    for name, thickness in dem["wall_sheets"].items():
+        dem["wall_sheets"][name] = _number(thickness, f"dem.wall_sheets.{name}", positive=True)
 
 
 def _check_stability(st: dict) -> None:

@@ -57,10 +57,14 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
     if scene["walls"]:
         # Distance of each centre from each wall, > 0 on the liquid's (open) side; a sphere may touch a wall
         # (distance R) and press into it by at most the start-overlap limit.
-        gap = signed_distances(centres, scene["walls"]) - radii[:, None] * (1 - 2 * START_OVERLAP_LIMIT)
+        # A sheet (a DEM's blade as its mid-plane, the liquid's plate with a thickness) is where the DEM's
+        # contact puts it: the spheres touch its mid-surface.
+        mid_surface = np.array([0.5 * w["mesh"]["thickness"] if "mesh" in w and w["mesh"]["liquid_side"] == "both"
+                                else 0.0 for w in scene["walls"]])
+        gap = signed_distances(centres, scene["walls"]) + mid_surface - radii[:, None] * (1 - 2 * START_OVERLAP_LIMIT)
         k, w = np.unravel_index(np.argmin(gap), gap.shape)
         if gap[k, w] < 0:
-            d = gap[k, w] + radii[k] * (1 - 2 * START_OVERLAP_LIMIT)
+            d = gap[k, w] + radii[k] * (1 - 2 * START_OVERLAP_LIMIT)  # from the wall (a sheet's mid-surface)
             name = scene["walls"][w].get("name", f"walls[{w}]")
             where = "behind" if d < 0 else "into"
             raise SceneError(f"{label(int(k))} (radius {radii[k]} m) reaches {where} wall '{name}': its centre is "

@@ -52,6 +52,11 @@ def run_coupled_scene(scene_path: Path, out: Path, overrides: dict, timeout_s: f
         raise scene_mod.SceneError("scene has no solids ('solids.spheres' / 'solids.lattices'): run it with "
                                    "`sphdem run` instead")
     preflight(scene)  # every check the liquid side makes, before any program starts
+    if scene["dem"]["walls_to_liquid"]:
+        raise scene_mod.SceneError("dem.walls_to_liquid (or mixer.blades_from_dem) takes the walls of a DEM script: "
+                                   "with YADE run your own script (`sphdem yade SCRIPT`); the scenes YADE builds "
+                                   "here describe their walls themselves. `--dem liggghts` reads the meshes of the "
+                                   "script it generates")
     if scene["output"]["checkpoint_interval"] and scene["coupling"]["reach_update_steps"]:
         raise scene_mod.SceneError("output.checkpoint_interval > 0 cannot be combined with "
                                    "coupling.reach_update_steps > 0 in a YADE-coupled run (the exchanged list "
