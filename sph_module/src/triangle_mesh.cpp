@@ -24,7 +24,11 @@ TriangleMesh::TriangleMesh(std::vector<double> vertices, std::vector<std::int32_
     if (triangles_[k] < 0 || triangles_[k] >= n_vertices)
       throw_parameter("mesh triangle " + std::to_string(k / 3) + " vertex index", triangles_[k],
                       "must lie in [0, " + std::to_string(n_vertices) + ")");
-  for (std::size_t v = 0; v < vertex_count(); ++v) bounds_.extend(vertex(std::int32_t(v)));
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (std::size_t v = 0; v < vertex_count(); ++v) {
+    bounds_.extend(vertex(std::int32_t(v)));
+    centroid += vertex(std::int32_t(v)) / double(vertex_count());
+  }
   face_normal_.resize(triangle_count());
   for (std::size_t t = 0; t < triangle_count(); ++t) {
     const Eigen::Vector3d a = vertex(triangles_[3 * t]), b = vertex(triangles_[3 * t + 1]),
@@ -35,8 +39,13 @@ TriangleMesh::TriangleMesh(std::vector<double> vertices, std::vector<std::int32_
       throw_parameter("mesh triangle " + std::to_string(t) + " area", 0.5 * cross.norm(),
                       "must be > 0 (three distinct, non-collinear vertices)");
     face_normal_[t] = cross.normalized();
-    volume_ += a.dot(b.cross(c)) / 6.0;  // divergence theorem: exact for a closed surface
+    // Divergence theorem: exact (and independent of the origin) for a closed surface. Taken about the
+    // vertices' centroid, so an open surface gets a volume of its own shape, not of where it stands: a
+    // vessel without its lid faces inwards (< 0), a flat plate encloses nothing (0).
+    volume_ += (a - centroid).dot((b - centroid).cross(c - centroid)) / 6.0;
   }
+  const double size = bounds_.sizes().maxCoeff();
+  if (std::abs(volume_) <= 1e-9 * size * size * size) volume_ = 0.0;  // flat (round-off): encloses nothing
   build_pseudo_normals();
   build_grid();
 }
@@ -343,7 +352,8 @@ bool TriangleMesh::liquid_side_by_winding(const Eigen::Vector3d& x) const {
   // About 0 and -1 on the side the triangles face (outside a body facing out, inside a shell facing in),
   // +1 and 0 on the other; the enclosed volume's sign says which pair applies.
   const double w = winding_number(x);
-  return volume_ > 0.0 ? w < 0.5 : w < -0.5;
+  // A flat open surface (a lone plate) encloses nothing: the liquid is everywhere but behind it.
+  return volume_ >= 0.0 ? w < 0.5 : w < -0.5;
 }
 
 bool TriangleMesh::liquid_side_far_away(const Eigen::Vector3d& x) const {

@@ -84,9 +84,19 @@ def oriented(vertices: np.ndarray, triangles: np.ndarray, liquid_points: np.ndar
     triangles = consistent(triangles)
     out = triangles.copy()
     for piece in _pieces(triangles):
-        mesh = _core.TriangleMesh(vertices, np.ascontiguousarray(triangles[piece]))
-        if np.count_nonzero(mesh.signed_distances(points) < 0) > 0.5 * len(points):
-            out[piece] = triangles[piece][:, ::-1]
+        tris = np.ascontiguousarray(triangles[piece])
+        behind = np.count_nonzero(_core.TriangleMesh(vertices, tris).signed_distances(points) < 0)
+        behind_flipped = np.count_nonzero(_core.TriangleMesh(vertices, tris[:, ::-1].copy()).signed_distances(points) < 0)
+        if abs(behind - behind_flipped) <= 0.02 * len(points):
+            # Undecided: an open piece the liquid is in front of either way (a lone plate above it). It faces
+            # where the liquid is, on average over its area.
+            a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
+            facing = np.sum(np.cross(b - a, c - a) * (points.mean(axis=0) - (a + b + c) / 3.0))
+            flip = facing < 0
+        else:
+            flip = behind > behind_flipped
+        if flip:
+            out[piece] = tris[:, ::-1]
     return out
 
 
@@ -113,33 +123,43 @@ def region_points(scene: dict, per_axis: int = 8) -> np.ndarray:
     return np.concatenate(out)
 
 
-def with_dem_walls(scene: dict, groups: list[dict], what: str = "the YADE script has no facets") -> dict:
-    """The scene with a mesh wall per group (turning groups with their rotation) after its own walls,
-    validated; `what` says why there are none, if there are none."""
+def with_dem_walls(scene: dict, groups: list[dict], what: str = "the YADE script has no facets") -> tuple[dict, list]:
+    """The scene with a wall per group after its own walls, validated, and the moving ones: (scene wall
+    index, name, motion) for each group with a motion (sphdem.coupling.followed_walls.KinematicWalls moves
+    them). A group of triangles becomes a mesh wall (a sheet if dem.wall_sheets names it); a plane group
+    ({'plane': {'point', 'normal', 'both_sides'}, 'velocity'}) a plane wall, its normal turned towards most
+    of the liquid where the DEM's wall acts on both sides. `what` says why there are none, if there are none."""
     if not groups:
         raise SceneError(f"dem.walls_to_liquid is set but {what}")
     liquid_points = region_points(scene)
     raw = {k: v for k, v in scene.items()}
     walls = list(scene["walls"])
     sheets = scene["dem"].get("wall_sheets", {})
+    moving = []
     for k, group in enumerate(groups):
-        vertices, triangles = weld(group["corners"])
         name = group.get("name", f"dem_facets_{k}")
+        if "plane" in group:
+            point, normal = np.asarray(group["plane"]["point"], float), np.asarray(group["plane"]["normal"], float)
+            if group["plane"].get("both_sides") and np.count_nonzero((liquid_points - point) @ normal < 0) > 0.5 * len(liquid_points):
+                normal = -normal  # the DEM's wall acts on both sides: the liquid's side is where most of it is
+            wall = {"name": group.get("name", f"dem_wall_{k}"), "plane": {"point": point.tolist(), "normal": normal.tolist()}}
+            if group.get("velocity") is not None:
+                wall["velocity"] = list(group["velocity"])
+            walls.append(wall)
+            continue
+        vertices, triangles = weld(group["corners"])
         if name in sheets:  # a plate's mid-surface: the liquid on both sides, no orientation
             mesh = {"vertices": vertices.tolist(), "triangles": triangles.tolist(), "liquid_side": "both",
                     "thickness": sheets[name]}
         else:  # outside = the side the (oriented) triangles face
             mesh = {"vertices": vertices.tolist(), "triangles": oriented(vertices, triangles, liquid_points).tolist(),
                     "liquid_side": "outside"}
-        wall = {"name": name, "mesh": mesh}
-        motion = group.get("motion")
-        if motion is not None:
-            wall["rotation"] = {"centre": motion["centre"], "axis": motion["axis"], "omega": motion["omega"],
-                                "ramp_time": 0.0, "start_time": 0.0, "stop_time": None}
-        walls.append(wall)
+        if group.get("motion") is not None:
+            moving.append((len(walls), name, group["motion"]))
+        walls.append({"name": name, "mesh": mesh})
     missing = sorted(set(sheets) - {g.get("name") for g in groups})
     if missing:
         raise SceneError(f"scene key 'dem.wall_sheets' names {missing[0]!r}, which the DEM script has no mesh of "
                          f"(its meshes: {', '.join(str(g.get('name')) for g in groups)})")
     raw["walls"] = walls
-    return validate(raw)
+    return validate(raw), moving

@@ -1,4 +1,6 @@
-"""Mesh walls that go where the DEM moves them (LIGGGHTS' `fix mesh/surface` under `fix move/mesh`; issue 15).
+"""Mesh walls that go where the DEM moves them (issue 15): LIGGGHTS' `fix mesh/surface` under `fix move/mesh`
+(FollowedWalls, from the poses the fix reports), and YADE's facets, boxes and walls under its kinematic
+engines (KinematicWalls, from the engines' parameters: a rigid velocity field v(x) = A + W x x, constant).
 
 The DEM reports each mesh's rigid pose with every exchange (x = R p + T, p the mesh as captured at the
 first run's set-up; coupling/liggghts/mesh_walls.hpp), valid at the end of the DEM step the liquid is
@@ -109,3 +111,58 @@ class Screw:
 
     def apply(self, s: float, x: np.ndarray) -> np.ndarray:
         return self.rotation(s) @ (np.asarray(x, float) - self.centre) + self.centre + s * self.slide
+
+
+class KinematicWalls(Driver):
+    """Walls a DEM's kinematic engines move, from the engines' parameters and the DEM's step: per step of
+    dt [s] the wall turns by angular_velocity dt [rad/s] about the axis through `centre` [m] and then
+    moves by velocity dt [m/s], the order in which YADE's engines and integrator move a body (a
+    TranslationEngine + RotationEngine pair, a HelixEngine). That step's map is a screw, and n steps are
+    the same screw n times over, so the wall is where YADE's body is after any number of steps, to
+    round-off, and in between (a liquid sub-step) on the screw. `walls`: (engine wall index, WallPrimitive
+    at the pose of t = 0, name, motion {"velocity", "angular_velocity", "centre", "dt"}) per wall."""
+
+    def __init__(self, walls: list, dummy_particles: bool):
+        self.walls = []
+        for index, primitive, name, m in walls:
+            turn = rotation_matrix(_unit(m["angular_velocity"]), float(np.linalg.norm(m["angular_velocity"])) * m["dt"])
+            centre = np.asarray(m["centre"], float)
+            step = Screw(turn, centre - turn @ centre + np.asarray(m["velocity"], float) * m["dt"])
+            moves = step.angle > 0 or np.any(step.slide)
+            if moves and dummy_particles:
+                raise ValueError(f"the DEM moves wall {name!r}, but the liquid's walls are dummy particles, which "
+                                 "cannot follow a moving wall: set wall_model.type = 'spring_dashpot'")
+            self.walls.append((index, primitive, step, float(m["dt"])))
+        self.names = [name for _, _, name, _ in walls]
+        self.result_file = None
+
+    def attach(self, sim, result_file, first_wall: int, resume: bool) -> None:
+        self.result_file = result_file
+        self.move(sim, sim.time)
+
+    def record(self, t: float, bodies, sim, force: bool = False, coupling_stats=None) -> None:
+        """At the end: each moved wall's last pose (x = axes p + point, p its vertices as handed over) in the
+        result file's root attribute `dem_wall_poses` (JSON {name: {time, axes, point}})."""
+        if not force or self.result_file is None or not self.walls:
+            return
+        import json
+        self.move(sim, t)
+        poses = {name: {"time": t, "axes": np.asarray(w.axes).tolist(), "point": np.asarray(w.point).tolist()}
+                 for name, (_, w, _, _) in zip(self.names, self.walls)}
+        self.result_file.f.attrs["dem_wall_poses"] = json.dumps(poses)
+
+    def move(self, sim, t: float) -> None:
+        for index, w, step, dt in self.walls:
+            n = t / dt
+            w.axes = step.rotation(n)
+            w.point = step.apply(n, np.zeros(3))  # x = R p + T: T is where the origin goes
+            w.rotation_centre = step.centre
+            w.velocity = step.slide / dt
+            w.angular_velocity = step.angle * step.axis / dt
+            sim.set_wall(index, w)
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else np.array([0.0, 0.0, 1.0])

@@ -87,7 +87,7 @@ class LiquidOfFix:
         from sphdem.liquid.build import wall_primitive  # the engine's module
         groups = [{"name": m["fix_id"], "corners": m["corners"]} for m in meshes if len(m["corners"])]
         first = len(self.scene["walls"])
-        self.scene = with_dem_walls(self.scene, groups, "the LIGGGHTS script has no fix mesh/surface")
+        self.scene, _ = with_dem_walls(self.scene, groups, "the LIGGGHTS script has no fix mesh/surface")
         dummy = self.scene["wall_model"]["type"] == "dummy_particles"
         moving = [m["fix_id"] for m in meshes if m["moving"]]
         if moving and dummy:

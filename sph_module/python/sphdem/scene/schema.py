@@ -126,8 +126,9 @@ SCHEMA = {
                      "contact stiffness, which the liquid does not know); a mixer scene derives it from dem.contact"),
         "threads": (1, "YADE OpenMP threads (-jN)"),
         "walls_to_liquid": (False, "a user's DEM script's walls become the liquid's walls too (mesh walls after the "
-                                   "scene's): `sphdem yade`, its facets, turned with the RotationEngine that turns "
-                                   "them (sphdem/yade/dem_walls.py); `sphdem liggghts`, its fix mesh/surface meshes, "
+                                   "scene's): `sphdem yade`, its facets, boxes and Wall bodies, moved as its "
+                                   "Translation/Rotation/Helix/CombinedKinematic engines move them "
+                                   "(sphdem/yade/dem_walls.py); `sphdem liggghts`, its fix mesh/surface meshes, "
                                    "followed wherever fix move/mesh moves them (sphdem/coupling/followed_walls.py)"),
         "wall_sheets": ({}, "with walls_to_liquid: {DEM mesh name: thickness [m]} for meshes that are the "
                             "mid-surfaces of plates (a blade), which the liquid then sees from both sides"),

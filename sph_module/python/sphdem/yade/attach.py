@@ -143,45 +143,103 @@ def couple(ids, label="fc", insert=True):
 WALLS_TAG = 7171
 
 
-def facet_groups():
-    """The scene's facets, grouped by what moves them: each group a dict of world corners (n, 3, 3) [m] at
-    this instant and its motion, {'kind': 'rotation', 'centre', 'axis', 'omega'} for the facets of a
-    RotationEngine turning about its zeroPoint, or None for facets no engine moves. Facets moved by any
-    other engine (or a RotationEngine turning each body about its own centre) are refused: the liquid
-    could not follow them without their states every step."""
+def _engine_motion(e):
+    """(velocity [m/s], rotation (angular velocity [rad/s], centre [m]) or None) of one kinematic engine: the
+    rigid motion YADE gives its bodies each step (exact turn about the centre, then the velocity's shift)."""
+    from yade.wrapper import HelixEngine, RotationEngine, TranslationEngine
+    zero = [0.0, 0.0, 0.0]
+    if isinstance(e, HelixEngine):  # YADE turns a helix about its zeroPoint and slides it along the axis
+        axis = e.rotationAxis.normalized()
+        return [float(v) * e.linearVelocity for v in axis], ([float(v) * e.angularVelocity for v in axis], list(e.zeroPoint))
+    if isinstance(e, RotationEngine):
+        if not e.rotateAroundZero:
+            raise CouplingSetupError("a RotationEngine without rotateAroundZero turns each of bodies %s about its own "
+                                     "centre: the liquid can follow a body set that moves rigidly only" % (list(e.ids)[:5],))
+        axis = e.rotationAxis.normalized()
+        return zero, ([float(v) * e.angularVelocity for v in axis], list(e.zeroPoint))
+    if isinstance(e, TranslationEngine):
+        return [float(v) * e.velocity for v in e.translationAxis.normalized()], None
+    raise CouplingSetupError("bodies %s are moved by a %s: the liquid can follow walls that stand still or move by "
+                             "TranslationEngine, RotationEngine(rotateAroundZero=True), HelixEngine and their "
+                             "sums (CombinedKinematicEngine)" % (list(e.ids)[:5], type(e).__name__))
+
+
+def _wall_motions(wall_ids):
+    """{body id: (velocity, rotation or None)} of the walls that engines move, engines on one body adding up."""
     from yade import O
-    from yade.wrapper import Facet, KinematicEngine, RotationEngine
-    facets = {b.id: b for b in O.bodies if b is not None and isinstance(b.shape, Facet)}
-
-    def corners(ids):
-        return [[list(facets[i].state.pos + facets[i].state.ori * v) for v in facets[i].shape.vertices] for i in ids]
-
-    groups, moved = [], set()
+    from yade.wrapper import CombinedKinematicEngine, KinematicEngine
+    motions = {}
     for e in O.engines:
-        if not isinstance(e, KinematicEngine) or e.dead:
+        if e.dead or not isinstance(e, (KinematicEngine, CombinedKinematicEngine)):
             continue
-        ids = [i for i in e.ids if i in facets and i not in moved]
+        ids = [i for i in e.ids if i in wall_ids]
         if not ids:
             continue
-        if not isinstance(e, RotationEngine) or not e.rotateAroundZero:
-            raise CouplingSetupError(
-                "facets %s are moved by %s%s: the liquid can take facets that stand still or turn with a "
-                "RotationEngine(rotateAroundZero=True)" % (ids[:5], type(e).__name__,
-                                                          " without rotateAroundZero" if isinstance(e, RotationEngine) else ""))
-        axis = e.rotationAxis.normalized()
-        groups.append({"corners": corners(ids), "motion": {"kind": "rotation", "centre": list(e.zeroPoint),
-                                                             "axis": list(axis), "omega": float(e.angularVelocity)}})
-        moved.update(ids)
-    still = [i for i in facets if i not in moved]
-    if still:
-        groups.append({"corners": corners(still), "motion": None})
+        parts = list(e.comb) if isinstance(e, CombinedKinematicEngine) else [e]
+        for part in parts:
+            velocity, rotation = _engine_motion(part)
+            for i in ids:
+                v0, r0 = motions.get(i, ([0.0, 0.0, 0.0], None))
+                if r0 is not None and rotation is not None:
+                    raise CouplingSetupError("body %d is turned by two engines: the liquid follows one rotation (with "
+                                             "any translations) per body" % i)
+                motions[i] = ([a + b for a, b in zip(v0, velocity)], r0 if rotation is None else rotation)
+    return motions
+
+
+# A Box body's 8 corners (signs of its extents) and 12 triangles, facing outwards.
+_BOX_SIGNS = [(x, y, z) for z in (-1, 1) for y in (-1, 1) for x in (-1, 1)]
+_BOX_TRIANGLES = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4), (2, 6, 7), (2, 7, 3),
+                  (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
+
+
+def facet_groups():
+    """The scene's walls, grouped by what moves them: facets and boxes as triangles (world corners (n, 3, 3)
+    [m] at this instant), each group with its motion {'velocity', 'angular_velocity', 'centre', 'dt'} (the
+    rigid step of the engines that move it, see _engine_motion) or None; each Wall body as a plane
+    {'point', 'normal', 'both_sides' (its sense is 0)}, with a 'velocity' if it slides along itself. Bodies
+    moved otherwise are refused, naming the engine: the liquid could not follow them without their states
+    every step."""
+    from yade import O
+    from yade.wrapper import Box, Facet, Wall
+    walls = {b.id: b for b in O.bodies if b is not None and isinstance(b.shape, (Facet, Box, Wall))}
+    motions = _wall_motions(set(walls))
+
+    def triangles(b):
+        if isinstance(b.shape, Facet):
+            return [[list(b.state.pos + b.state.ori * v) for v in b.shape.vertices]]
+        e = b.shape.extents
+        corners = [b.state.pos + b.state.ori * type(e)(sx * e[0], sy * e[1], sz * e[2]) for sx, sy, sz in _BOX_SIGNS]
+        return [[list(corners[k]) for k in tri] for tri in _BOX_TRIANGLES]
+
+    groups, by_motion = [], {}
+    for i, b in walls.items():
+        velocity, rotation = motions.get(i, ([0.0, 0.0, 0.0], None))
+        if isinstance(b.shape, Wall):
+            normal = [0.0, 0.0, 0.0]
+            normal[b.shape.axis] = float(b.shape.sense or 1)
+            if rotation is not None or abs(sum(v * n for v, n in zip(velocity, normal))) > 0:
+                raise CouplingSetupError("wall %d moves off its own plane: the liquid's plane walls may only slide "
+                                         "along themselves" % i)
+            groups.append({"plane": {"point": list(b.state.pos), "normal": normal, "both_sides": b.shape.sense == 0},
+                           "velocity": velocity if any(velocity) else None})
+            continue
+        key = (tuple(round(v, 12) for v in velocity),
+               None if rotation is None else (tuple(round(v, 12) for v in rotation[0]), tuple(rotation[1])))
+        by_motion.setdefault(key, []).extend(triangles(b))
+    for (velocity, rotation), corners in by_motion.items():
+        still = rotation is None and not any(velocity)
+        motion = None if still else {"velocity": list(velocity), "dt": float(O.dt),
+                                     "angular_velocity": [0.0, 0.0, 0.0] if rotation is None else list(rotation[0]),
+                                     "centre": [0.0, 0.0, 0.0] if rotation is None else list(rotation[1])}
+        groups.append({"corners": corners, "motion": motion})
     return groups
 
 
 def _send_walls():
     groups = facet_groups()
     _log("handing the liquid %d facet(s) in %d group(s) as its walls"
-         % (sum(len(g["corners"]) for g in groups), len(groups)))
+         % (sum(len(g.get("corners", [])) for g in groups), len(groups)))
     _MPI.COMM_WORLD.send(groups, dest=1, tag=WALLS_TAG)
 
 

@@ -1,11 +1,12 @@
 """The walls a YADE script builds, handed to the liquid (scene key dem.walls_to_liquid; issue 15): once, before
-the first exchange, YADE's side (attach.couple) sends its facets grouped by the engine that moves them
-(sphdem.yade.attach.facet_groups); sphdem.coupling.dem_walls turns each group into a mesh wall of the scene,
-turning on the group's RotationEngine. The motion of a rigid engine is followed from its parameters: no
-facet state crosses MPI after the start."""
+the first exchange, YADE's side (attach.couple) sends its facets, boxes and walls grouped by the engines
+that move them (sphdem.yade.attach.facet_groups); sphdem.coupling.dem_walls turns each group into a wall of
+the scene, and sphdem.coupling.followed_walls.KinematicWalls moves the moving ones as YADE's engines do,
+from the engines' parameters: no wall state crosses MPI after the start."""
 from __future__ import annotations
 
 from sphdem.coupling.dem_walls import with_dem_walls
+from sphdem.coupling.followed_walls import KinematicWalls
 
 WALLS_TAG = 7171  # sphdem.yade.attach.WALLS_TAG (not imported: attach runs inside YADE only)
 
@@ -17,5 +18,9 @@ def receive_groups() -> list[dict]:
     return MPI.COMM_WORLD.recv(source=0, tag=WALLS_TAG)
 
 
-def scene_with_yade_walls(scene: dict) -> dict:
-    return with_dem_walls(scene, receive_groups())
+def scene_with_yade_walls(scene: dict) -> tuple[dict, KinematicWalls]:
+    """The scene with YADE's walls, and the driver that moves those its engines move."""
+    from sphdem.liquid.build import wall_primitive  # the engine's module
+    scene, moving = with_dem_walls(scene, receive_groups())
+    walls = [(index, wall_primitive(scene["walls"][index]), name, motion) for index, name, motion in moving]
+    return scene, KinematicWalls(walls, dummy_particles=scene["wall_model"]["type"] == "dummy_particles")

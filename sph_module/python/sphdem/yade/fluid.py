@@ -34,11 +34,14 @@ def spheres_of(bodies: np.ndarray | None) -> np.ndarray | None:
 
 def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | None = None) -> int:
     peer = FoamCouplingPeer(silence_timeout_s=silence_timeout)  # MPI starts here; YADE is waiting
+    drivers = []
     if scene["dem"]["walls_to_liquid"]:
         from sphdem.yade import dem_walls
-        scene = dem_walls.scene_with_yade_walls(scene)
-        log(f"walls from YADE: {', '.join(w['name'] for w in scene['walls'])}")
-    liquid = CoupledLiquid(scene, out_path, "yade", restart_from, drivers=scene_drivers(scene))
+        scene, moved = dem_walls.scene_with_yade_walls(scene)
+        drivers.append(moved)
+        log(f"walls from YADE: {', '.join(w['name'] for w in scene['walls'])}"
+            + (f" ({len(moved.walls)} moved by YADE's engines)" if moved.walls else ""))
+    liquid = CoupledLiquid(scene, out_path, "yade", restart_from, drivers=scene_drivers(scene) + drivers)
     sim = liquid.sim
     reach_steps = scene["coupling"]["reach_update_steps"]
     reach_file = Path(str(out_path) + ".reach.npz")
