@@ -140,14 +140,12 @@ def _poses(rotation, translation, misfit=0.0, size=0.05):
     return np.concatenate([np.asarray(rotation, float).ravel(), translation, [misfit, size]])[None, :]
 
 
-def test_a_deforming_or_a_moving_mesh_the_walls_cannot_follow_is_named():
+def test_a_deforming_mesh_is_named():
     from sphdem.coupling.followed_walls import FollowedWalls
     walls = [(3, None, "impeller")]
     with pytest.raises(ValueError, match=r"fix impeller mesh/surface deforms \(1e-05 m rms off its rigid motion"):
-        FollowedWalls(walls, dummy_particles=False).report(_poses(np.eye(3), np.zeros(3), misfit=1e-5), 0.1)
-    with pytest.raises(ValueError, match="fix impeller mesh/surface moves, but the liquid's walls are dummy particles"):
-        FollowedWalls(walls, dummy_particles=True).report(_poses(np.eye(3), [1e-6, 0, 0]), 0.1)
-    FollowedWalls(walls, dummy_particles=True).report(_poses(np.eye(3), [1e-13, 0, 0], misfit=1e-12), 0.1)  # still
+        FollowedWalls(walls).report(_poses(np.eye(3), np.zeros(3), misfit=1e-5), 0.1)
+    FollowedWalls(walls).report(_poses(np.eye(3), [1e-3, 0, 0], misfit=1e-8), 0.1)  # rigid to the fit's round-off
 
 
 def test_between_two_poses_the_wall_takes_the_screw_motion_that_joins_them():
@@ -170,7 +168,7 @@ def test_between_two_poses_the_wall_takes_the_screw_motion_that_joins_them():
     def pose(t):  # x = R p + T for the helix about the axis through pivot
         r = rotation_matrix(axis, omega * t)
         return r, pivot - r @ pivot + climb * t * axis
-    walls = FollowedWalls([(7, Wall(), "screw")], dummy_particles=False)
+    walls = FollowedWalls([(7, Wall(), "screw")])
     walls.report(_poses(*pose(0.1)), 0.1)
     walls.report(_poses(*pose(0.1 + dt)), 0.1 + dt)
     sim = Sim()

@@ -338,3 +338,43 @@ def test_bad_sheets_are_named(mesh, wall_model, message):
     raw["wall_model"] = {"type": wall_model}
     with pytest.raises(SceneError, match=re.escape(message)):
         scene_mod.validate(raw)
+
+
+def spin_up_scene(wall_model: str, omega: float = 2.0) -> dict:
+    """A closed mesh drum (R = 50 mm, 30 mm high, 128 faces) full of a viscous liquid (nu = 0.01 m^2/s, no
+    gravity), turning about its axis at omega from t = 0."""
+    v, t = cylinder_mesh(0.05, 0.03, SEGMENTS)
+    return {"name": "spin_up", "liquid": {"rest_density": 1000.0, "sound_speed": 2.0, "kinematic_viscosity": 0.01,
+            "particle_spacing": 0.005, "smoothing_length_factor": 1.3,
+            "regions": [{"cylinder": {"center": [0, 0, 0], "axis": [0, 0, 1], "radius": 0.05, "length": 0.03}}]},
+            "walls": [{"name": "drum", "mesh": {"vertices": v.tolist(), "triangles": t.tolist(), "liquid_side": "inside"},
+                       "rotation": {"centre": [0, 0, 0], "axis": [0, 0, 1], "omega": omega}}],
+            "wall_model": {"type": wall_model}, "domain": {"lo": [-0.06, -0.06, -0.02], "hi": [0.06, 0.06, 0.05]},
+            "gravity": [0, 0, 0], "time": {"end": 0.2}, "output": {"series_interval": 0.01, "snapshot_interval": 0.1}}
+
+
+def test_a_turning_drum_with_dummy_particles_spins_its_liquid_up_to_solid_body_rotation(tmp_path):
+    # The dummy particles behind a turning mesh turn with it and carry its velocity into the no-slip terms
+    # (sphdem/liquid/wall_dummies.py). Spin-up from rest takes about R^2 / (nu j1^2) = 0.017 s, so by
+    # 0.2 s the liquid turns as a solid body, u_theta = omega r. Measured at dx = 5 mm (R / dx = 10),
+    # 0.1 < r / R < 0.9: mean +0.99 % of omega R, largest 3.2 %; the near-wall extrapolation 2 u_wall - u
+    # is exact for a linear field across a plane wall and O(dx / R) off on a curved one (dx = 2.5 mm: see
+    # docs/validation.md). Spring-dashpot walls push along the normal only: the liquid stays at rest.
+    from sphdem import scene as scene_mod
+    from sphdem.liquid.output import read_snapshots
+    from sphdem.liquid.run import run_scene
+    omega, radius = 2.0, 0.05
+    for model in ("dummy_particles", "spring_dashpot"):
+        out = tmp_path / f"{model}.h5"
+        assert run_scene(scene_mod.validate(spin_up_scene(model, omega)), out, quiet=True)["status"] == "completed"
+        snap = read_snapshots(out)[-1]
+        assert snap["time"] >= 0.2 - 1e-9
+        x, u = snap["position"], snap["velocity"]
+        r = np.hypot(x[:, 0], x[:, 1])
+        u_theta = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-12)
+        inner = (r > 0.1 * radius) & (r < 0.9 * radius)
+        error = (u_theta[inner] - omega * r[inner]) / (omega * radius)
+        if model == "dummy_particles":
+            assert abs(error.mean()) < 0.02 and np.abs(error).max() < 0.05, (error.mean(), np.abs(error).max())
+        else:
+            assert np.abs(u_theta).max() < 0.01 * omega * radius

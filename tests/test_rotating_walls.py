@@ -66,12 +66,42 @@ def test_the_paddle_stirs_the_liquid_its_way(stirred):
     assert 0.4 < np.mean(share[-4:]) < 0.8
 
 
-def test_only_a_box_or_mesh_with_spring_dashpot_walls_may_rotate():
-    with pytest.raises(SceneError, match="needs 'spring_dashpot'"):
-        load_scene("rotating_paddle", wall_model__type="dummy_particles")
+def test_only_a_box_or_mesh_may_rotate():
     with pytest.raises(SceneError, match="only a box_outside or mesh wall without a velocity may rotate"):
         load_scene("rotating_paddle", walls=[{"plane": {"point": [0, 0, 0], "normal": [0, 0, 1]},
                                               "rotation": {"centre": [0, 0, 0], "omega": 1.0}}])
+
+
+def test_a_turning_paddle_carries_its_dummy_particles_with_its_velocity():
+    # With dummy-particle walls the paddle's dummies (those lying deepest behind it) turn with it: after
+    # 300 steps they are inside the paddle at its pose, at the places the rotation takes them, with the
+    # velocity omega x r (sphdem/liquid/wall_dummies.py), and no liquid is inside it.
+    from sphdem.liquid.build import FLUID, make_simulation
+    from sphdem.liquid.wall_motion import RotatingWalls, rotation_matrix
+    from sphdem.scene.wall_distance import box_outside_distance
+    scene = load_scene("rotating_paddle", wall_model__type="dummy_particles")
+    box = scene["walls"][3]["box_outside"]
+    sim, particles = make_simulation(scene)
+    walls = RotatingWalls(scene)
+    walls.place(sim, 0.0)
+    ids = np.asarray(sim.id)
+    inside0 = box_outside_distance(particles["position"], box["lo"], box["hi"]) < 0
+    carried = np.flatnonzero(inside0 & (particles["kind"] != FLUID))
+    assert len(carried) > 50
+    walls.advance(sim, 1.0, 300)
+    t = sim.time
+    schedule = walls.walls[0][6]
+    turn = rotation_matrix(np.array([0.0, 0.0, 1.0]), schedule.angle(t))
+    slot = np.empty(len(ids), np.int64)
+    slot[np.asarray(sim.id)] = np.arange(len(ids))
+    x, v = np.asarray(sim.position)[slot[carried]], np.asarray(sim.velocity)[slot[carried]]
+    assert schedule.angle(t) > 0.05
+    assert np.abs(x - particles["position"][carried] @ turn.T).max() < 1e-12
+    omega = np.array([0.0, 0.0, schedule.angular_velocity(t)])
+    assert np.abs(v - np.cross(omega, x)).max() < 1e-12
+    fluid = np.asarray(sim.kind) == FLUID
+    local = np.asarray(sim.position)[fluid] @ turn  # back into the paddle's frame at t = 0
+    assert box_outside_distance(local, box["lo"], box["hi"]).min() > 0
 
 
 def test_the_mixers_blades_are_rotating_walls_on_the_blade_schedule():

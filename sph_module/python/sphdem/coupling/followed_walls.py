@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from sphdem.coupling.drivers import Driver
+from sphdem.liquid.wall_dummies import place_wall
 from sphdem.liquid.wall_motion import rotation_matrix
 
 # The rms misfit comes from moments of size^2 whose difference cancels: for a rigid motion it is round-off
@@ -24,8 +25,6 @@ from sphdem.liquid.wall_motion import rotation_matrix
 # 550 steps, whose nodes also carry the mover's own round-off). A mesh is taken as deforming when it
 # misses its rigid fit by more than 1e-5 of its size (1 um on a 0.1 m mesh).
 RIGID_MISFIT = 1e-5
-# A mesh that has moved by more than this fraction of its size is moving.
-MOVED = 1e-9
 
 
 def rotation_vector(rotation: np.ndarray) -> np.ndarray:
@@ -42,11 +41,10 @@ def rotation_vector(rotation: np.ndarray) -> np.ndarray:
 
 class FollowedWalls(Driver):
     """`walls`: (engine wall index, WallPrimitive at the captured pose, DEM name) per mesh, in report
-    order; `dummy_particles`: the liquid's walls are dummy particles, which cannot follow a moving mesh."""
+    order. Dummy particles behind a mesh go with it (sphdem.liquid.wall_dummies)."""
 
-    def __init__(self, walls: list, dummy_particles: bool):
+    def __init__(self, walls: list):
         self.walls = walls
-        self.dummy_particles = dummy_particles
         identity = [(np.eye(3), np.zeros(3))] * len(walls)
         self.before, self.after = list(identity), list(identity)  # poses at t_before, t_after
         self.t_before = self.t_after = 0.0
@@ -62,10 +60,6 @@ class FollowedWalls(Driver):
             if misfit > RIGID_MISFIT * max(size, 1e-300):
                 raise ValueError(f"fix {name} mesh/surface deforms ({misfit:.3g} m rms off its rigid motion, mesh "
                                  f"size {size:.3g} m): the liquid follows meshes that move rigidly only")
-            moved = (np.abs(rotation - np.eye(3)).max() * size + np.abs(translation).max()) > MOVED * max(size, 1e-300)
-            if moved and self.dummy_particles:
-                raise ValueError(f"fix {name} mesh/surface moves, but the liquid's walls are dummy particles, which "
-                                 "cannot follow a moving wall: set wall_model.type = 'spring_dashpot'")
             new.append((rotation.copy(), translation.copy()))
         if t > self.t_after:
             self.before, self.t_before = self.after, self.t_after
@@ -86,7 +80,7 @@ class FollowedWalls(Driver):
             w.rotation_centre = screw.centre
             w.velocity = screw.slide / span if span > 0 else np.zeros(3)
             w.angular_velocity = screw.angle * screw.axis / span if span > 0 else np.zeros(3)
-            sim.set_wall(index, w)
+            place_wall(sim, index, w)
 
 
 class Screw:
@@ -122,16 +116,12 @@ class KinematicWalls(Driver):
     round-off, and in between (a liquid sub-step) on the screw. `walls`: (engine wall index, WallPrimitive
     at the pose of t = 0, name, motion {"velocity", "angular_velocity", "centre", "dt"}) per wall."""
 
-    def __init__(self, walls: list, dummy_particles: bool):
+    def __init__(self, walls: list):
         self.walls = []
         for index, primitive, name, m in walls:
             turn = rotation_matrix(_unit(m["angular_velocity"]), float(np.linalg.norm(m["angular_velocity"])) * m["dt"])
             centre = np.asarray(m["centre"], float)
             step = Screw(turn, centre - turn @ centre + np.asarray(m["velocity"], float) * m["dt"])
-            moves = step.angle > 0 or np.any(step.slide)
-            if moves and dummy_particles:
-                raise ValueError(f"the DEM moves wall {name!r}, but the liquid's walls are dummy particles, which "
-                                 "cannot follow a moving wall: set wall_model.type = 'spring_dashpot'")
             self.walls.append((index, primitive, step, float(m["dt"])))
         self.names = [name for _, _, name, _ in walls]
         self.result_file = None
@@ -159,7 +149,7 @@ class KinematicWalls(Driver):
             w.rotation_centre = step.centre
             w.velocity = step.slide / dt
             w.angular_velocity = step.angle * step.axis / dt
-            sim.set_wall(index, w)
+            place_wall(sim, index, w)
 
 
 def _unit(v) -> np.ndarray:

@@ -88,14 +88,9 @@ class LiquidOfFix:
         groups = [{"name": m["fix_id"], "corners": m["corners"]} for m in meshes if len(m["corners"])]
         first = len(self.scene["walls"])
         self.scene, _ = with_dem_walls(self.scene, groups, "the LIGGGHTS script has no fix mesh/surface")
-        dummy = self.scene["wall_model"]["type"] == "dummy_particles"
         moving = [m["fix_id"] for m in meshes if m["moving"]]
-        if moving and dummy:
-            raise scene_mod.SceneError(f"fix {moving[0]} mesh/surface moves (fix move/mesh), but the liquid's walls are "
-                                       "dummy particles, which cannot follow a moving wall: set "
-                                       "wall_model.type = 'spring_dashpot'")
         walls = [(first + k, wall_primitive(self.scene["walls"][first + k]), g["name"]) for k, g in enumerate(groups)]
-        self.followed = FollowedWalls(walls, dummy)
+        self.followed = FollowedWalls(walls)
         log(f"fix {self.fix_id} sphdem/coupling: walls from LIGGGHTS: "
             + ", ".join(f"{g['name']} ({len(g['corners'])} triangles{', moving' if g['name'] in moving else ''})"
                         for g in groups))

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from sphdem import _core
+from sphdem.liquid import wall_dummies
 from sphdem.liquid.fill_mass import ring_fill_masses
 from sphdem.liquid.wall_particles import dummy_particles, ring_fill
 from sphdem.scene import SceneError
@@ -306,7 +307,7 @@ def make_particles(scene: dict) -> dict:
             # stiff equation of state turns into a pressure deficit of tens of percent.
             dummies = hydrostatic_compression(dummies, scene, dx, reference=reference)
         parts.append(dummies)
-        dummy_velocity, dummy_kind = _dummy_motion(dummies, walls)
+        dummy_velocity, dummy_kind, dummy_owner = _dummy_motion(dummies, walls)
         kinds.append(dummy_kind)
 
     position = np.concatenate(parts)
@@ -321,23 +322,24 @@ def make_particles(scene: dict) -> dict:
     density = np.full(n, liq["rest_density"])
     density[:len(liquid)] = liquid_density
     return {"position": position, "velocity": velocity, "mass": mass, "kind": kind,
-            "id": np.arange(n, dtype=np.int64), "smoothing_length": h, "density": density}
+            "id": np.arange(n, dtype=np.int64), "smoothing_length": h, "density": density,
+            "dummy_owner": dummy_owner if len(dummies) else None}
 
 
-def _dummy_motion(dummies: np.ndarray, walls: list[dict]) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity [m/s] and kind of each dummy particle: those of a sliding wall ('velocity') carry its
-    velocity and stay in place (SLIDING_BOUNDARY); the others are at rest. A dummy belongs to the wall it
-    lies deepest behind (in a corner, the wall whose surface it completes the liquid's supports of)."""
+def _dummy_motion(dummies: np.ndarray, walls: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Velocity [m/s], kind and owner (wall index) of each dummy particle. A dummy belongs to the wall it
+    lies deepest behind (in a corner, the wall whose surface it completes the liquid's supports of). Those
+    of a sliding wall ('velocity') carry its velocity and stay in place (SLIDING_BOUNDARY); the others are
+    at rest, and move with their wall where it moves (sphdem.liquid.wall_dummies)."""
     velocity = np.zeros((len(dummies), 3))
     kind = np.full(len(dummies), BOUNDARY, np.uint8)
-    moving = [k for k, w in enumerate(walls) if "velocity" in w]
-    if moving:
-        owner = np.argmin(signed_distances(dummies, walls), axis=1)
-        for k in moving:
+    owner = np.argmin(signed_distances(dummies, walls), axis=1) if len(dummies) else np.zeros(0, np.int64)
+    for k, w in enumerate(walls):
+        if "velocity" in w:
             mine = owner == k
-            velocity[mine] = walls[k]["velocity"]
+            velocity[mine] = w["velocity"]
             kind[mine] = SLIDING_BOUNDARY
-    return velocity, kind
+    return velocity, kind, owner
 
 
 def make_config(scene: dict, particles: dict, extra_walls=()) -> _core.SimulationConfig:
@@ -421,4 +423,5 @@ def make_simulation(scene: dict, extra_walls=()):
         order = np.asarray(sim.id)
         np.asarray(sim.density)[...] = particles["density"][order]
         sim.refresh_rates()
+    wall_dummies.register(sim, particles, [wall_primitive(w) for w in scene["walls"]])
     return sim, particles

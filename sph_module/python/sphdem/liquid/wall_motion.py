@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from sphdem.liquid.wall_dummies import place_wall
 from sphdem.scene.rotation_schedule import BladeSchedule
 
 
@@ -59,7 +60,7 @@ class RotatingWalls:
             w.axes = turn @ axes0
             w.rotation_centre = pivot
             w.angular_velocity = axis * schedule.angular_velocity(t)
-            sim.set_wall(index, w)
+            place_wall(sim, index, w)
 
     def advance(self, sim, end_time: float, max_steps: int) -> None:
         """sim.advance one step at a time, the walls placed at each step's end time between its halves."""

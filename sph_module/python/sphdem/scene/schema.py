@@ -386,10 +386,6 @@ def _check_walls(entries) -> list:
 def _check_wall_model(wm: dict, walls: list, liq: dict) -> None:
     if wm["type"] not in ("dummy_particles", "spring_dashpot"):
         raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: must be 'dummy_particles' or 'spring_dashpot'")
-    rotating = [w["name"] for w in walls if "rotation" in w]
-    if rotating and wm["type"] != "spring_dashpot":
-        raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: a rotating wall ({rotating[0]!r}) needs "
-                         "'spring_dashpot' (dummy particles cannot follow a rotation)")
     sheets = [w["name"] for w in walls if "mesh" in w and w["mesh"]["liquid_side"] == "both"]
     if sheets and wm["type"] != "spring_dashpot":
         raise SceneError(f"scene key 'wall_model.type' = {wm['type']!r}: a sheet ({sheets[0]!r}, liquid_side 'both') "

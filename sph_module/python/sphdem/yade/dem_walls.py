@@ -23,4 +23,4 @@ def scene_with_yade_walls(scene: dict) -> tuple[dict, KinematicWalls]:
     from sphdem.liquid.build import wall_primitive  # the engine's module
     scene, moving = with_dem_walls(scene, receive_groups())
     walls = [(index, wall_primitive(scene["walls"][index]), name, motion) for index, name, motion in moving]
-    return scene, KinematicWalls(walls, dummy_particles=scene["wall_model"]["type"] == "dummy_particles")
+    return scene, KinematicWalls(walls)
