@@ -1,8 +1,10 @@
 """The walls a DEM script builds, as mesh walls of the liquid's scene (scene key dem.walls_to_liquid; issue 15),
-for either backend: YADE's facets grouped by the engine that turns them (sphdem/yade/dem_walls.py),
-LIGGGHTS' `fix mesh/surface` meshes (sphdem/liggghts/liquid.py), so a script describes its walls once.
+for either backend: YADE's facets, boxes and walls grouped by the engines that move them
+(sphdem/yade/dem_walls.py), LIGGGHTS' `fix mesh/surface` meshes (sphdem/liggghts/liquid.py), so a script
+describes its walls once.
 
-A group is {"name", "corners": (n, 3, 3) [m], "motion": None or a walls[k].rotation dict}. DEM triangles
+A group is {"name", "corners": (n, 3, 3) [m], "motion": None or {"velocity", "angular_velocity", "centre",
+"dt"} (sphdem.coupling.followed_walls.KinematicWalls)}, or a plane (with_dem_walls). DEM triangles
 have no liquid side, and their order of corners need not agree from one triangle to the next (LIGGGHTS
 and YADE contacts are two-sided): each connected piece is first made consistent (neighbours run their
 shared edge in opposite directions), then oriented so that most of the liquid's regions lie

@@ -41,10 +41,12 @@ def rotation_vector(rotation: np.ndarray) -> np.ndarray:
 
 class FollowedWalls(Driver):
     """`walls`: (engine wall index, WallPrimitive at the captured pose, DEM name) per mesh, in report
-    order. Dummy particles behind a mesh go with it (sphdem.liquid.wall_dummies)."""
+    order; `rows`: each one's row in the DEM's report (which also has meshes without triangles), default
+    0, 1, ... Dummy particles behind a mesh go with it (sphdem.liquid.wall_dummies)."""
 
-    def __init__(self, walls: list):
+    def __init__(self, walls: list, rows: list[int] | None = None):
         self.walls = walls
+        self.rows = list(range(len(walls))) if rows is None else list(rows)
         identity = [(np.eye(3), np.zeros(3))] * len(walls)
         self.before, self.after = list(identity), list(identity)  # poses at t_before, t_after
         self.t_before = self.t_after = 0.0
@@ -52,8 +54,9 @@ class FollowedWalls(Driver):
     def report(self, poses: np.ndarray, t: float) -> None:
         """The DEM's poses (k, 14: R row-major, T [m], rms misfit [m], size [m]) at time t [s]."""
         poses = np.asarray(poses, float).reshape(-1, 14)
-        if len(poses) != len(self.walls):
+        if len(poses) <= max(self.rows, default=-1):
             raise ValueError(f"the DEM reported {len(poses)} mesh poses for {len(self.walls)} mesh walls")
+        poses = poses[self.rows]
         new = []
         for (index, _, name), row in zip(self.walls, poses):
             rotation, translation, misfit, size = row[:9].reshape(3, 3), row[9:12], row[12], row[13]

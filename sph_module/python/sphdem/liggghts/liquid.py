@@ -85,12 +85,13 @@ class LiquidOfFix:
         """The fix's meshes ({"fix_id", "moving", "corners" (n, 3, 3) [m]}) at the first run's set-up: the
         liquid is built with them as walls."""
         from sphdem.liquid.build import wall_primitive  # the engine's module
-        groups = [{"name": m["fix_id"], "corners": m["corners"]} for m in meshes if len(m["corners"])]
+        rows = [k for k, m in enumerate(meshes) if len(m["corners"])]  # the fix reports every mesh's pose
+        groups = [{"name": meshes[k]["fix_id"], "corners": meshes[k]["corners"]} for k in rows]
         first = len(self.scene["walls"])
         self.scene, _ = with_dem_walls(self.scene, groups, "the LIGGGHTS script has no fix mesh/surface")
         moving = [m["fix_id"] for m in meshes if m["moving"]]
         walls = [(first + k, wall_primitive(self.scene["walls"][first + k]), g["name"]) for k, g in enumerate(groups)]
-        self.followed = FollowedWalls(walls)
+        self.followed = FollowedWalls(walls, rows)
         log(f"fix {self.fix_id} sphdem/coupling: walls from LIGGGHTS: "
             + ", ".join(f"{g['name']} ({len(g['corners'])} triangles{', moving' if g['name'] in moving else ''})"
                         for g in groups))
