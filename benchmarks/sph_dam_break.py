@@ -11,6 +11,7 @@ neither code alone. The full-length runs give the front error and the time to so
   /usr/bin/python3 benchmarks/sph_dam_break.py                 # 8k and ~78k, timing + full 8k runs
   /usr/bin/python3 benchmarks/sph_dam_break.py --quick         # 8k timing only (about a minute)
   /usr/bin/python3 benchmarks/sph_dam_break.py --quick --pysph # + PySPH's dam_break_3d (run_pysph.py)
+  /usr/bin/python3 benchmarks/sph_dam_break.py --quick --splishsplash  # + SPlisHSPlasH's WCSPH (run_splishsplash.py)
 
 With --pysph, PySPH (1 thread, cubic spline, h = 1.2 dx) joins the alternating timing runs, in two
 cases (--pysph-case; run_pysph.py has the details; $SPHDEM_PYSPH locates PySPH):
@@ -19,6 +20,8 @@ cases (--pysph-case; run_pysph.py has the details; $SPHDEM_PYSPH locates PySPH):
              No front error (its column is not Martin & Moyce's).
   same_tank  PySPH's WCSPH scheme on our tank and lattice at our dx, hydrostatic start; without
              --quick also the full run to 0.3 s at 10 mm with the front error and time to solution.
+With --splishsplash, SPlisHSPlasH 2.19's WCSPH (PyPI pysplishsplash, in a venv of its own that
+run_splishsplash.py makes; single precision) joins the alternating timing runs on our tank and lattice.
 Output: benchmarks/results/sph_dam_break.json
 """
 from __future__ import annotations
@@ -43,6 +46,7 @@ sys.path.insert(0, str(REPO / "sph_module" / "python"))
 
 import run_liggghts_sph as liggghts  # noqa: E402
 import run_pysph  # noqa: E402
+import run_splishsplash  # noqa: E402
 from sphdem import scene as scene_mod  # noqa: E402
 from sphdem.analysis import dam_break  # noqa: E402
 
@@ -136,6 +140,25 @@ def add_pysph(row: dict, runs: list[dict], repeats: int, key: str = "pysph") -> 
           f"per force evaluation x{r['throughput_ratio_per_force_evaluation']:.2f})", flush=True)
 
 
+def add_splishsplash(row: dict, runs: list[dict], repeats: int) -> None:
+    """The SPlisHSPlasH leg of a row and its ratio to ours (same run)."""
+    if "error" in runs[-1]:
+        row["splishsplash"] = runs[-1]
+        print(f"[bench] SPlisHSPlasH: {runs[-1]['error']}", flush=True)
+        return
+    p, o = best_of(runs), row["sphdem"]
+    row["splishsplash"] = p
+    o_all = 1e6 * o["wall_s"] / (o["steps"] * (o["n_liquid"] + o["n_boundary"]))
+    row["splishsplash_ratios"] = r = {
+        "throughput_ratio_sphdem_over_splishsplash": p["us_per_liquid_particle_step"] / o["us_per_liquid_particle_step"],
+        "throughput_ratio_incl_boundary": p["us_per_particle_step_incl_boundary"] / o_all,
+    }
+    print(f"[bench] SPlisHSPlasH dx = {p['dx']} ({p['fluid_particles']} fluid + {p['boundary_particles']} boundary): "
+          f"{p['us_per_liquid_particle_step']:.3f} us per fluid particle-step (best of {repeats}) -> sphdem "
+          f"x{r['throughput_ratio_sphdem_over_splishsplash']:.2f} (incl. boundary x{r['throughput_ratio_incl_boundary']:.2f})",
+          flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="8k particles, timing runs only")
@@ -144,6 +167,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=HERE / "results" / "sph_dam_break.json")
     ap.add_argument("--pysph", action="store_true", help="add PySPH to the timing runs (see --pysph-case)")
     ap.add_argument("--pysph-case", choices=("example", "same_tank", "both"), default="both")
+    ap.add_argument("--splishsplash", action="store_true", help="add SPlisHSPlasH's WCSPH to the timing runs")
     args = ap.parse_args(argv)
     spacings = [0.01] if args.quick else [0.01, 0.0046]  # ~8k and ~78k liquid particles
     rows = []
@@ -153,6 +177,7 @@ def main(argv=None) -> int:
             cases = ([] if not args.pysph else ["example", "same_tank"] if args.pysph_case == "both"
                      else [args.pysph_case])
             pysph = {c: [] for c in cases}
+            splish = []
             for _ in range(args.repeats):
                 ours.append(run_ours(dx, 0.3, args.timing_steps, Path(tmp)))
                 theirs.append(run_liggghts(dx, 0.3, args.timing_steps))
@@ -160,6 +185,8 @@ def main(argv=None) -> int:
                     if not (pysph[c] and "error" in pysph[c][-1]):
                         pdx = PYSPH_DX.get(dx, 4 * dx) if c == "example" else dx
                         pysph[c].append(run_pysph_leg(pdx, args.timing_steps, c))
+                if args.splishsplash and not (splish and "error" in splish[-1]):
+                    splish.append(run_splishsplash.run(dx, args.timing_steps))
             row = {"dx": dx, "sphdem": best_of(ours), "liggghts": best_of(theirs)}
             row["throughput_ratio"] = (row["liggghts"]["us_per_liquid_particle_step"]
                                        / row["sphdem"]["us_per_liquid_particle_step"])
@@ -170,6 +197,8 @@ def main(argv=None) -> int:
                   f"{args.repeats}) -> x{row['throughput_ratio']:.2f}", flush=True)
             for c in cases:
                 add_pysph(row, pysph[c], args.repeats, "pysph" if c == "example" else "pysph_same_tank")
+            if splish:
+                add_splishsplash(row, splish, args.repeats)
             if dx == 0.01 and not args.quick:
                 full_ours, full_theirs = run_ours(dx, 0.3, None, Path(tmp)), run_liggghts(dx, 0.3, None)
                 row["full_run"] = {"sphdem": full_ours, "liggghts": full_theirs,
