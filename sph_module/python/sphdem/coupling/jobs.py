@@ -51,11 +51,17 @@ def mpi_env(base=None, extra=None):
 
 
 def coupled_env(default_liquid_threads):
-    """Environment of a coupled job: mpi_env plus passive OpenMP waits, unbuffered Python, and the
-    liquid's OpenMP threads: the user's OMP_NUM_THREADS when set (a restart must keep the interrupted
-    run's count to continue bit for bit), else ``default_liquid_threads``."""
+    """Environment of a coupled job: mpi_env plus passive OpenMP waits, unbuffered Python, the liquid's
+    OpenMP threads (the user's OMP_NUM_THREADS when set: a restart must keep the interrupted run's count
+    to continue bit for bit; else ``default_liquid_threads``), and Open MPI's yield-when-idle (unless the
+    user set it): a rank waiting in MPI (YADE in FoamCoupling's exchange, LIGGGHTS ranks in a collective)
+    gives up its core instead of spinning. The two programs of a coupled run take turns, so on a quiet
+    machine this costs nothing (tiny mixer under YADE: 11.5 s against 12.6 s spinning); with one other
+    CPU-bound process on this 2-core machine a spinning YADE held a core while the liquid waited for one,
+    and the run slowed more than 80-fold, yielding 2.0-fold (benchmarks/busy_machine.py)."""
     threads = os.environ.get("OMP_NUM_THREADS") or str(int(default_liquid_threads))
-    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1"})
+    return mpi_env(extra={"OMP_NUM_THREADS": threads, "OMP_WAIT_POLICY": "PASSIVE", "PYTHONUNBUFFERED": "1",
+                          "OMPI_MCA_mpi_yield_when_idle": os.environ.get("OMPI_MCA_mpi_yield_when_idle", "1")})
 
 
 _CAUSE_RE = re.compile(
