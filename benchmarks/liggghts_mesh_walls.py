@@ -37,6 +37,7 @@ from sphdem.liggghts.run import environment  # noqa: E402
 
 PADDLE_LO, PADDLE_HI = [-0.035, -0.004, 0.004], [0.035, 0.004, 0.046]
 DT, STEPS, PERIOD = 2e-4, 300, math.pi
+SCRIPT = REPO / "studies" / "rotating_paddle" / "paddle_liggghts.in"
 
 
 def write_stl(path: Path, vertices, triangles) -> None:
@@ -50,34 +51,6 @@ def write_stl(path: Path, vertices, triangles) -> None:
         f.write("endsolid paddle\n")
 
 
-def script(stl: Path, scene: Path, out: Path) -> str:
-    props = "\n".join(f"fix m_{n} all property/global {n} peratomtypepair 1 {v}" for n, v in
-                      [("kn", 1e3), ("kt", 1e3), ("gamman_abs", 0.0), ("gammat_abs", 0.0), ("coefficientFriction", 0.5)])
-    return f"""units si
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-region box block -0.06 0.06 -0.06 0.06 -0.01 0.12 units box
-create_box 1 box
-neighbor 0.002 bin
-neigh_modify delay 0
-{props}
-pair_style gran model hooke/stiffness tangential history absolute_damping on
-pair_coeff * *
-create_atoms 1 single 0 0 0.1 units box
-set atom 1 diameter 0.004 density 2500
-fix paddle all mesh/surface file {stl} type 1
-fix paddle_wall all wall/gran model hooke/stiffness tangential history mesh n_meshes 1 meshes paddle absolute_damping on
-fix turn all move/mesh mesh paddle rotate origin 0 0 0 axis 0 0 1 period {PERIOD:.17g}
-timestep {DT}
-fix integrate all nve/sphere
-fix liquid all sphdem/coupling scene {scene} out {out}
-run {STEPS}
-"""
-
-
 def run_case(tmp: Path, name: str, from_liggghts: bool, stl: Path) -> dict:
     raw = json.loads((REPO / "studies" / "rotating_paddle" / "scene.json").read_text())
     raw["output"] = {"series_interval": 0.02, "snapshot_interval": 0.0}
@@ -88,11 +61,12 @@ def run_case(tmp: Path, name: str, from_liggghts: bool, stl: Path) -> dict:
         raw["dem"] = {"walls_to_liquid": True}
     else:
         raw["walls"][3]["rotation"].update(omega=2 * math.pi / PERIOD, ramp_time=0.0)
-    scene, out, inp = tmp / f"{name}.json", tmp / f"{name}.h5", tmp / f"{name}.in"
+    scene, out = tmp / f"{name}.json", tmp / f"{name}.h5"
     scene.write_text(json.dumps(raw))
-    inp.write_text(script(stl, scene, out))
     env = {**environment(), "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO / "sph_module" / "python")}
-    proc = subprocess.run([sys.executable, "-m", "sphdem", "liggghts", str(inp), "--screen", str(tmp / f"{name}.screen")],
+    proc = subprocess.run([sys.executable, "-m", "sphdem", "liggghts", str(SCRIPT), "--screen", str(tmp / f"{name}.screen"),
+                           "--var", "stl", str(stl), "--var", "scene", str(scene), "--var", "out", str(out),
+                           "--var", "period", repr(PERIOD), "--var", "dt", repr(DT), "--var", "steps", str(STEPS)],
                           cwd=REPO, capture_output=True, text=True, env=env)
     if proc.returncode != 0:
         raise SystemExit(f"{name} failed:\n{(proc.stdout + proc.stderr)[-3000:]}")

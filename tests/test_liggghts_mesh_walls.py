@@ -20,6 +20,7 @@ from sphdem.liggghts.run import environment
 from test_mesh_walls import box_mesh
 
 PADDLE_LO, PADDLE_HI = [-0.035, -0.004, 0.004], [0.035, 0.004, 0.046]  # studies/rotating_paddle
+PADDLE_SCRIPT = REPO / "studies" / "rotating_paddle" / "paddle_liggghts.in"
 PERIOD = math.pi  # [s]: omega = 2 rad/s
 DT = 2e-4  # [s]: the liquid's own limit is 5.3e-4 s (viscous), so one liquid step per DEM step
 STEPS = 600
@@ -30,37 +31,6 @@ def write_stl(path, vertices, triangles):
     path.write_text("solid paddle\n" + "".join(
         "facet normal 0 0 0\n outer loop\n" + "".join(f"  vertex {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in tri)
         + " endloop\nendfacet\n" for tri in facets) + "endsolid paddle\n")
-
-
-def paddle_script(stl, scene, out) -> str:
-    k = 1e3
-    props = "\n".join(f"fix m_{name} all property/global {name} peratomtypepair 1 {value}" for name, value in
-                      [("kn", k), ("kt", k), ("gamman_abs", 0.0), ("gammat_abs", 0.0), ("coefficientFriction", 0.5)])
-    return f"""units si
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-processors * 1 1
-region box block -0.06 0.06 -0.06 0.06 -0.01 0.12 units box
-create_box 1 box
-neighbor 0.002 bin
-neigh_modify delay 0
-{props}
-pair_style gran model hooke/stiffness tangential history absolute_damping on
-pair_coeff * *
-# one sphere above the lid, out of the liquid's reach: the coupling needs atoms, the test needs the paddle
-create_atoms 1 single 0 0 0.1 units box
-set atom 1 diameter 0.004 density 2500
-fix paddle all mesh/surface file {stl} type 1
-fix paddle_wall all wall/gran model hooke/stiffness tangential history mesh n_meshes 1 meshes paddle absolute_damping on
-fix turn all move/mesh mesh paddle rotate origin 0 0 0 axis 0 0 1 period {PERIOD:.17g}
-timestep {DT}
-fix integrate all nve/sphere
-fix liquid all sphdem/coupling scene {scene} out {out}
-run {STEPS}
-"""
 
 
 def run_paddle(tmp_path, name: str, paddle_from_liggghts: bool, ranks: int = 1):
@@ -79,8 +49,9 @@ def run_paddle(tmp_path, name: str, paddle_from_liggghts: bool, ranks: int = 1):
     write_stl(stl, *box_mesh(PADDLE_LO, PADDLE_HI))
     (case / "scene.json").write_text(json.dumps(raw))
     out = case / "liquid.h5"
-    (case / "case.in").write_text(paddle_script(stl, case / "scene.json", out))
-    cmd = [sys.executable, "-m", "sphdem", "liggghts", str(case / "case.in"), "--screen", str(case / "screen")]
+    cmd = [sys.executable, "-m", "sphdem", "liggghts", str(PADDLE_SCRIPT), "--screen", str(case / "screen"),
+           "--var", "stl", str(stl), "--var", "scene", str(case / "scene.json"), "--var", "out", str(out),
+           "--var", "period", repr(PERIOD), "--var", "dt", repr(DT), "--var", "steps", str(STEPS)]
     if ranks > 1:
         cmd = ["mpirun", "-np", str(ranks), "--bind-to", "none", *cmd]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600, env=environment())
