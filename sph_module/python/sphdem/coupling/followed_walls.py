@@ -77,13 +77,19 @@ class FollowedWalls(Driver):
         span = self.t_after - self.t_before
         s = 1.0 if span <= 0 else min(1.0, max(0.0, (t - self.t_before) / span))
         for (index, w, _), (ra, ta), (rb, tb) in zip(self.walls, self.before, self.after):
-            screw = Screw(rb @ ra.T, tb - rb @ ra.T @ ta)
-            w.axes = screw.rotation(s) @ ra
-            w.point = screw.apply(s, ta)
-            w.rotation_centre = screw.centre
-            w.velocity = screw.slide / span if span > 0 else np.zeros(3)
-            w.angular_velocity = screw.angle * screw.axis / span if span > 0 else np.zeros(3)
-            place_wall(sim, index, w)
+            place_on_screw(sim, index, w, Screw(rb @ ra.T, tb - rb @ ra.T @ ta), s, span, ra, ta)
+
+
+def place_on_screw(sim, index: int, wall, screw: "Screw", s: float, duration: float, rotation0: np.ndarray,
+                   translation0: np.ndarray) -> None:
+    """The wall (x = rotation0 p + translation0 before the screw) moved by the fraction s of `screw`, which
+    takes `duration` [s]: its pose, and the screw's rigid velocity for the contact law and its dummies."""
+    wall.axes = screw.rotation(s) @ rotation0
+    wall.point = screw.apply(s, translation0)
+    wall.rotation_centre = screw.centre
+    wall.velocity = screw.slide / duration if duration > 0 else np.zeros(3)
+    wall.angular_velocity = screw.angle * screw.axis / duration if duration > 0 else np.zeros(3)
+    place_wall(sim, index, wall)
 
 
 class Screw:
@@ -146,13 +152,7 @@ class KinematicWalls(Driver):
 
     def move(self, sim, t: float) -> None:
         for index, w, step, dt in self.walls:
-            n = t / dt
-            w.axes = step.rotation(n)
-            w.point = step.apply(n, np.zeros(3))  # x = R p + T: T is where the origin goes
-            w.rotation_centre = step.centre
-            w.velocity = step.slide / dt
-            w.angular_velocity = step.angle * step.axis / dt
-            place_wall(sim, index, w)
+            place_on_screw(sim, index, w, step, t / dt, dt, np.eye(3), np.zeros(3))
 
 
 def _unit(v) -> np.ndarray:
