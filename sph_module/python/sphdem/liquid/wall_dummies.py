@@ -15,6 +15,9 @@ import weakref
 
 import numpy as np
 
+from sphdem import _core
+
+_MOVABLE = (_core.WallPrimitive.Shape.box_outside, _core.WallPrimitive.Shape.mesh)
 _REGISTRY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
@@ -27,7 +30,7 @@ def register(sim, particles: dict, primitives: list) -> None:
     n_liquid = len(particles["position"]) - len(owner)
     walls = {}
     for k, w in enumerate(primitives):
-        if str(w.shape) not in ("Shape.box_outside", "Shape.mesh"):
+        if w.shape not in _MOVABLE:
             continue  # planes and cylinders do not turn (a plane may slide along itself: its dummies stay)
         mine = np.flatnonzero(owner == k)
         if not len(mine):
