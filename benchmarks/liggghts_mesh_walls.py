@@ -34,21 +34,11 @@ sys.path.insert(0, str(HERE))
 
 from mesh_walls import subdivided_box  # noqa: E402
 from sphdem.liggghts.run import environment  # noqa: E402
+from sphdem.scene.mesh_file import write_ascii_stl  # noqa: E402
 
 PADDLE_LO, PADDLE_HI = [-0.035, -0.004, 0.004], [0.035, 0.004, 0.046]
 DT, STEPS, PERIOD = 2e-4, 300, math.pi
 SCRIPT = REPO / "studies" / "rotating_paddle" / "paddle_liggghts.in"
-
-
-def write_stl(path: Path, vertices, triangles) -> None:
-    with open(path, "w") as f:
-        f.write("solid paddle\n")
-        for tri in vertices[triangles]:
-            f.write("facet normal 0 0 0\n outer loop\n")
-            for x, y, z in tri:
-                f.write(f"  vertex {x:.17g} {y:.17g} {z:.17g}\n")
-            f.write(" endloop\nendfacet\n")
-        f.write("endsolid paddle\n")
 
 
 def run_case(tmp: Path, name: str, from_liggghts: bool, stl: Path) -> dict:
@@ -89,7 +79,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         stl = tmp / "paddle.stl"
-        write_stl(stl, v, t)
+        write_ascii_stl(stl, v[t], "paddle")
         rows = []
         for name, from_liggghts in (("scene_box", False), ("liggghts_mesh", True)):
             row = run_case(tmp, name, from_liggghts, stl)

@@ -17,6 +17,7 @@ import pytest
 
 from conftest import REPO
 from sphdem.liggghts.run import environment
+from sphdem.scene.mesh_file import write_ascii_stl
 from test_mesh_walls import box_mesh
 
 PADDLE_LO, PADDLE_HI = [-0.035, -0.004, 0.004], [0.035, 0.004, 0.046]  # studies/rotating_paddle
@@ -24,13 +25,6 @@ PADDLE_SCRIPT = REPO / "studies" / "rotating_paddle" / "paddle_liggghts.in"
 PERIOD = math.pi  # [s]: omega = 2 rad/s
 DT = 2e-4  # [s]: the liquid's own limit is 5.3e-4 s (viscous), so one liquid step per DEM step
 STEPS = 600
-
-
-def write_stl(path, vertices, triangles):
-    facets = vertices[triangles]
-    path.write_text("solid paddle\n" + "".join(
-        "facet normal 0 0 0\n outer loop\n" + "".join(f"  vertex {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in tri)
-        + " endloop\nendfacet\n" for tri in facets) + "endsolid paddle\n")
 
 
 def run_paddle(tmp_path, name: str, paddle_from_liggghts: bool, ranks: int = 1):
@@ -46,7 +40,8 @@ def run_paddle(tmp_path, name: str, paddle_from_liggghts: bool, ranks: int = 1):
     case = tmp_path / name
     case.mkdir()
     stl = case / "paddle.stl"
-    write_stl(stl, *box_mesh(PADDLE_LO, PADDLE_HI))
+    v, t = box_mesh(PADDLE_LO, PADDLE_HI)
+    write_ascii_stl(stl, v[t], "paddle")
     (case / "scene.json").write_text(json.dumps(raw))
     out = case / "liquid.h5"
     cmd = [sys.executable, "-m", "sphdem", "liggghts", str(PADDLE_SCRIPT), "--screen", str(case / "screen"),

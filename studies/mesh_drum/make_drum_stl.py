@@ -32,12 +32,8 @@ def triangles():
 
 
 def main():
-    lines = ["solid drum"]
-    for tri in triangles():
-        lines += ["facet normal 0 0 0", "outer loop"] + [f"vertex {x:.9f} {y:.9f} {z:.9f}" for x, y, z in tri]
-        lines += ["endloop", "endfacet"]
-    lines.append("endsolid drum")
-    (Path(__file__).parent / "drum.stl").write_text("\n".join(lines) + "\n")
+    from sphdem.scene.mesh_file import write_ascii_stl
+    write_ascii_stl(Path(__file__).parent / "drum.stl", triangles(), "drum")
 
 
 if __name__ == "__main__":

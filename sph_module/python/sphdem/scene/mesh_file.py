@@ -27,6 +27,17 @@ def read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return vertices, index.reshape(-1, 3).astype(np.int32)
 
 
+def write_ascii_stl(path: Path, corners, name: str = "mesh") -> None:
+    """An ASCII STL file of the facets `corners` ((m, 3, 3) [m], vertex order kept), 17 significant digits
+    (read_stl reads back the same doubles); the normals are left 0 (readers take the vertex order)."""
+    lines = [f"solid {name}"]
+    for tri in np.asarray(corners, float):
+        lines += ["facet normal 0 0 0", " outer loop"] + [f"  vertex {x:.17g} {y:.17g} {z:.17g}" for x, y, z in tri]
+        lines += [" endloop", "endfacet"]
+    lines.append(f"endsolid {name}")
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
 def _binary_corners(data: bytes) -> np.ndarray | None:
     # 80-byte header, uint32 facet count, then 50 bytes per facet (normal, 3 corners as float32, 2 spare).
     if len(data) < 84:
