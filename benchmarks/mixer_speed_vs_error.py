@@ -11,8 +11,9 @@ This sweeps N x max_overlap, two seeds each, on the default mixer (studies/mixer
            backend_agreement.py), so errors below 2 sigma are reported as "within the scatter" and count
            as equal on the front;
   overlap  the largest solid overlap / d, against the rule's own target;
-  contact  what the DEM step makes of a sphere-sphere impact (sphdem.scene.mixer_contact.stepped_impact): the
-           restitution against Table 4's e = 0.8 (explicit steps return more: 0.836 at N = 10);
+  contact  what the DEM step makes of a sphere-sphere impact (sphdem.scene.mixer_contact.stepped_restitution):
+           the restitution averaged over where in a step the contact begins, against Table 4's e = 0.8, and
+           its collision-to-collision range (0.788-0.836 at N = 10; 0.836 when it begins at a step's start);
   cost     wall time of the coupled loop (the fill is shared by nothing here and reported apart).
 
 Two fronts are read off: on the mixing index alone (errors within the scatter equal; a point whose largest
@@ -48,7 +49,7 @@ sys.path.insert(0, str(HERE))
 
 from speed_vs_error import front_slack, pareto_front  # noqa: E402
 from sphdem import scene as scene_mod  # noqa: E402
-from sphdem.scene.mixer_contact import stepped_impact  # noqa: E402
+from sphdem.scene.mixer_contact import stepped_restitution  # noqa: E402
 
 RESULTS = HERE / "results" / "mixer_speed_vs_error.json"
 PLOT = REPO / "docs" / "mixer" / "pareto_mixer.png"
@@ -58,6 +59,14 @@ MAX_OVERLAP = (0.01, 0.03)
 SEEDS = (1, 2)
 DEFAULT = {"steps_per_contact": 10, "max_overlap": 0.01}
 CONTACT_SPEC = {"max_overlap": 0.01, "restitution_rtol": 0.05}  # paper sec 2.5 and Table 4 (e = 0.8)
+
+
+def restitution_of(contact: dict) -> dict:
+    """Two spheres' restitution at the run's step: mean over the contact's onset within a step, and range."""
+    r = stepped_restitution(0.5 * contact["sphere_mass"], contact["normal_stiffness"], contact["normal_damping"],
+                            contact["default_dt"])
+    return {"restitution": r["mean"], "restitution_range": [r["min"], r["max"]],
+            "restitution_target": contact["restitution"]}
 
 
 def run_one(point: dict, seed: int, dem: str, workdir: Path, timeout_s: float) -> dict:
@@ -74,9 +83,7 @@ def run_one(point: dict, seed: int, dem: str, workdir: Path, timeout_s: float) -
         row["tail"] = proc.stderr[-2000:]
         return row
     contact = scene_mod.load(out.with_suffix(".scene.json"))["dem"]["contact"]
-    m, k, c = contact["sphere_mass"], contact["normal_stiffness"], contact["normal_damping"]
-    row["restitution"] = stepped_impact(0.5 * m, k, c, 1.0, contact["default_dt"])[1]  # two spheres
-    row["restitution_target"] = contact["restitution"]
+    row.update(restitution_of(contact))
     with h5py.File(out, "r") as f:
         stats = json.loads(f.attrs.get("dem_statistics", "{}"))
         row.update(coupled_wall_s=float(f.attrs["wall_time_s"]), time=f["mixer/time"][:].tolist(),
@@ -110,6 +117,7 @@ def analyse(points: list[dict]) -> dict:
     for p in ok:
         r0 = p["runs"][0]
         p["restitution"] = r0["restitution"]
+        p["restitution_range"] = r0.get("restitution_range")
         p["meets_contact_spec"] = (p["max_overlap_fraction"] <= CONTACT_SPEC["max_overlap"] and
                                    abs(r0["restitution"] / r0["restitution_target"] - 1) <= CONTACT_SPEC["restitution_rtol"])
     for suffix, admissible in (("", [p for p in ok if p["within_overlap_rule"]]),
@@ -162,7 +170,7 @@ def plot(res: dict) -> None:
 
 def markdown(res: dict) -> str:
     rows = ["| N (steps per contact) | overlap rule | dt [s] | DEM steps | coupled wall [s] (mean of 2) | largest overlap | "
-            "e of the stepped contact | error (RMS of mean ξ − reference) | within scatter? | on the ξ front? | "
+            "e of the stepped contact (mean over the onset; range) | error (RMS of mean ξ − reference) | within scatter? | on the ξ front? | "
             "on the front that keeps the contact? |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in res["points"]:
         s = p["setting"]
@@ -176,8 +184,12 @@ def markdown(res: dict) -> str:
                 return why
             return "**yes**" if p.get("on_front" + suffix) else f"no ({p['slack' + suffix]:.2f}×)"
         r0 = p["runs"][0]
+
+        def restitution(p):
+            r = p.get("restitution_range")
+            return f"{p['restitution']:.3f}" + (f" ({r[0]:.3f}–{r[1]:.3f})" if r else "")
         rows.append(f"| {s['steps_per_contact']}{tag} | {100 * s['max_overlap']:.0f} % | {r0['dt']:.3g} | {r0['dem_steps']} | "
-                    f"{p['cost_s']:.0f} | {100 * p['max_overlap_fraction']:.2f} % | {p['restitution']:.3f} | {p['error']:.4f} | "
+                    f"{p['cost_s']:.0f} | {100 * p['max_overlap_fraction']:.2f} % | {restitution(p)} | {p['error']:.4f} | "
                     f"{'yes' if p['within_scatter'] else 'no'} | {front('', p['within_overlap_rule'], 'overlap > 2 x its rule')} | "
                     f"{front('_contact_spec', p['meets_contact_spec'], 'breaks it')} |")
     return "\n".join(rows) + f"\n\nScatter: σ = {res['sigma']:.4f} per run, band 2σ = {res['band']:.4f}."
@@ -203,10 +215,7 @@ def main(argv=None) -> int:
         res.setdefault("dem", args.dem)
         for p in res["points"]:
             for r in p["runs"]:
-                contact = scene_mod.load(Path(r["file"]).with_suffix(".scene.json"))["dem"]["contact"]
-                r["restitution"] = stepped_impact(0.5 * contact["sphere_mass"], contact["normal_stiffness"],
-                                                  contact["normal_damping"], 1.0, contact["default_dt"])[1]
-                r["restitution_target"] = contact["restitution"]
+                r.update(restitution_of(scene_mod.load(Path(r["file"]).with_suffix(".scene.json"))["dem"]["contact"]))
         res.update(analyse(res["points"]))
         results.write_text(json.dumps(res, indent=1))
         plot(res)

@@ -9,7 +9,7 @@ import pytest
 
 from sphdem import _core, scene as scene_mod
 from sphdem.scene.mixer_contact import (CONTACT_SCHEMA, check_contact, contact_time, damping_from_restitution, resolve_contact,
-                                  stepped_impact)
+                                  stepped_impact, stepped_restitution)
 from sphdem.mixer.filling import fill_positions
 from sphdem.mixer.fluid_side import blade_walls
 from sphdem.scene.mixer_geometry import MixerGeometry
@@ -129,6 +129,17 @@ def test_overlap_rule_gives_one_percent_overlap_and_the_restitution():
     _, e = stepped_impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0, c["default_dt"])
     assert 0.8 < e < 0.86
     assert contact_time(c["normal_stiffness"], c["normal_damping"], 0.5 * m) == pytest.approx(c["contact_time"])
+    # Over where in a step the contact begins (evenly spread in a run) the stepped restitution averages
+    # to eq 11's e: the step's bias is a collision-to-collision scatter, largest when the contact begins
+    # exactly at a step's start (the value above, the range's top). Finely stepped it is eq 11's e.
+    fine = stepped_restitution(0.5 * m, c["normal_stiffness"], c["normal_damping"], c["contact_time"] / 200)
+    assert fine["mean"] == pytest.approx(0.8, abs=1e-3) and fine["max"] - fine["min"] < 0.01
+    for n, spread in ((10, (0.78, 0.84)), (5, (0.75, 0.90))):
+        r = stepped_restitution(0.5 * m, c["normal_stiffness"], c["normal_damping"], c["contact_time"] / n)
+        assert r["mean"] == pytest.approx(0.8, abs=0.004), n  # 0.799 and 0.802 measured
+        assert spread[0] < r["min"] < 0.8 < r["max"] < spread[1], (n, r)
+        assert r["max"] == pytest.approx(stepped_impact(0.5 * m, c["normal_stiffness"], c["normal_damping"], 1.0,
+                                                        c["contact_time"] / n)[1])
     assert damping_from_restitution(1.0, 1.0, 1.0) == 0.0
 
 

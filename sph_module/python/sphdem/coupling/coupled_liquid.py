@@ -382,17 +382,10 @@ class CoupledLiquid:
     def _in_reach(self, bodies: np.ndarray) -> np.ndarray | None:
         if self.periodic:
             return None
-        liquid = np.asarray(self.sim.position)[self.liquid_mask]
-        if len(liquid) == 0:
-            return np.zeros(0, dtype=np.int64)
         reach = self.reach
         if self.coupling_values.get("sphere_model") == "finite_volume" and len(bodies):
             reach += float(bodies[:, 6].max())  # a finite-volume sphere's support is R + 2h
-        lo, hi = liquid.min(axis=0) - reach, liquid.max(axis=0) + reach
-        inside = (bodies[:, 0] >= lo[0]) & (bodies[:, 0] <= hi[0])  # per axis: 10x faster than on (n, 3)
-        for k in (1, 2):
-            inside &= (bodies[:, k] >= lo[k]) & (bodies[:, k] <= hi[k])
-        return np.flatnonzero(inside)
+        return _core.rows_near_liquid(self.sim, bodies, reach)
 
     def _forces(self) -> np.ndarray:
         f = np.array(self.coupling.sphere_forces, dtype=float).reshape(-1, 3)

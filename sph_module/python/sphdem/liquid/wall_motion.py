@@ -13,11 +13,15 @@ from sphdem.liquid.wall_dummies import place_wall
 from sphdem.scene.rotation_schedule import BladeSchedule
 
 
-def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: the rotation by `angle` [rad] about the unit `axis`."""
-    a = np.asarray(axis, float)
-    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+def rotation_matrix(axis, angle: float) -> np.ndarray:
+    """Rodrigues: the rotation by `angle` [rad] about the unit `axis`, written out (one small array per
+    call: it is built for every turning wall in every liquid step)."""
+    x, y, z = (float(a) for a in axis)
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1.0 - c
+    return np.array([[c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+                     [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+                     [t * x * z - s * y, t * y * z + s * x, c + t * z * z]])
 
 
 class RotatingWalls:
@@ -46,20 +50,27 @@ class RotatingWalls:
         return out
 
     def _add(self, index, primitive, pivot, axis, schedule, angle0) -> None:
-        self.walls.append((index, primitive, np.array(primitive.point, float), np.array(primitive.axes, float),
-                           np.array(pivot, float), np.array(axis, float), schedule, float(angle0)))
+        pivot = np.array(pivot, float)
+        primitive.rotation_centre = pivot  # fixed: set once, not every step
+        axis = np.array(axis, float)
+        shared = (id(schedule), tuple(axis), float(pivot @ axis), float(angle0))  # walls with one turn
+        self.walls.append((index, primitive, np.array(primitive.point, float) - pivot,
+                           np.array(primitive.axes, float), pivot, axis, schedule, float(angle0), shared))
 
     def __bool__(self) -> bool:
         return bool(self.walls)
 
     def place(self, sim, t: float) -> None:
-        """Every wall at its pose and rigid velocity at time t [s]."""
-        for index, w, centre0, axes0, pivot, axis, schedule, angle0 in self.walls:
-            turn = rotation_matrix(axis, schedule.angle(t) - angle0)
-            w.point = pivot + turn @ (centre0 - pivot)
+        """Every wall at its pose and rigid velocity at time t [s]. Walls that turn together (the mixer's
+        blades: one axis, schedule and start angle) share one rotation per call."""
+        turns = {}
+        for index, w, arm0, axes0, pivot, axis, schedule, angle0, key in self.walls:
+            if key not in turns:
+                turns[key] = (rotation_matrix(axis, schedule.angle(t) - angle0), axis * schedule.angular_velocity(t))
+            turn, omega = turns[key]
+            w.point = pivot + turn @ arm0
             w.axes = turn @ axes0
-            w.rotation_centre = pivot
-            w.angular_velocity = axis * schedule.angular_velocity(t)
+            w.angular_velocity = omega
             place_wall(sim, index, w)
 
     def advance(self, sim, end_time: float, max_steps: int) -> None:

@@ -43,11 +43,13 @@ def damping_from_restitution(e: float, k_n: float, m_eff: float) -> float:
     return 2 * math.sqrt(m_eff * k_n) * abs(math.log(e)) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
 
 
-def stepped_impact(m_eff: float, k_n: float, c_n: float, speed: float, dt: float) -> tuple[float, float]:
+def stepped_impact(m_eff: float, k_n: float, c_n: float, speed: float, dt: float,
+                   onset: float = 0.0) -> tuple[float, float]:
     """(largest overlap [m], restitution [-]) of a head-on impact at `speed` [m/s] on a linear spring-dashpot,
-    stepped by velocity Verlet at dt [s] as the DEM steps it: what the DEM's step makes of the contact
-    (e drifts above the eq 11 value as dt grows: 0.836 instead of 0.8 at t_c / 10)."""
-    x, v, deepest = 0.0, -speed, 0.0  # x < 0: overlap
+    stepped by velocity Verlet at dt [s] as the DEM steps it (the force from the half-step velocity, as
+    LIGGGHTS and YADE take it). `onset` in [0, 1): where within a step the surfaces meet (0: exactly at
+    the start of one, the hardest case; in a run it is spread evenly, see stepped_restitution)."""
+    x, v, deepest = onset * speed * dt, -speed, 0.0  # x < 0: overlap
     force = lambda x, v: (-k_n * x - c_n * v) if x < 0 else 0.0
     a = force(x, v) / m_eff
     while True:
@@ -56,8 +58,20 @@ def stepped_impact(m_eff: float, k_n: float, c_n: float, speed: float, dt: float
         a = force(x, v_half) / m_eff
         v = v_half + 0.5 * dt * a
         deepest = max(deepest, -x)
-        if x > 0:
+        if x > 0 and v > 0:
             return deepest, v / speed
+
+
+def stepped_restitution(m_eff: float, k_n: float, c_n: float, dt: float, samples: int = 40) -> dict:
+    """The restitution the DEM's step returns, over where in a step the contact begins (evenly spread
+    in a run: the spheres' approach is not synchronised with the step): its mean, which sets how much
+    energy a bed loses, and its range, the collision-to-collision error. Measured for two 10 mm spheres
+    under the default contact (e = 0.8 by eq 11): mean 0.799 at t_c / 10 (range 0.788-0.836), 0.802 at
+    t_c / 5 (0.758-0.892), 0.799 at t_c / 20 (0.796-0.816); an onset at the step's start is the range's top."""
+    values = [stepped_impact(m_eff, k_n, c_n, 1.0, dt, onset=(j + 0.5) / samples)[1] for j in range(samples)]
+    values.append(stepped_impact(m_eff, k_n, c_n, 1.0, dt, onset=0.0)[1])
+    mean = sum(values[:-1]) / samples
+    return {"mean": mean, "min": min(values), "max": max(values)}
 
 
 def resolve_contact(contact: dict, diameter: float, density: float, tip_speed: float) -> dict:

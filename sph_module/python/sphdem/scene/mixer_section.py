@@ -184,13 +184,16 @@ def expand(raw: dict) -> dict:
             raise SceneError(f"mixer.liquid_content = {m['liquid_content']}: {count} liquid particles do not fit "
                              f"the bed's {int(layers * per_layer)} lattice points (mixer.liquid_placement = 'in_bed')")
         bottom = m["floor_z"] + 0.5 * dx * 1.01
-        # In the pores each liquid particle shares the Kozeny-Carman drag of several solids: its explicit
-        # drag bound is ~50x below the DEM step (measured at nu = 0.2 m^2/s), so the drag is integrated
-        # implicitly unless the scene says otherwise.
-        liq.setdefault("viscosity_solver", "implicit")
     else:
         layers = max(1, math.ceil(1.05 * count / per_layer))
         bottom = bed_top + 0.5 * dx * 1.01
+    # Viscosity and drag by backward Euler unless the scene says otherwise: a liquid particle among the
+    # solids shares the Kozeny-Carman drag of several of them, and its explicit bound 0.5 / sum gamma is far
+    # below the DEM step (in the pores ~50x at nu = 0.2 m^2/s; on top of the bed 2-6 sub-steps per DEM
+    # step). Measured on the default mixer (LIGGGHTS, two seeds each, 2026-12-21): the seed-mean xi(t) of
+    # the two solvers differs by RMS 0.017, inside the seed scatter (2 sigma = 0.020), with 1 liquid
+    # sub-step instead of 2-3 (docs/mixer.md).
+    liq.setdefault("viscosity_solver", "implicit")
     liq["regions"] = [{"cylinder": {"center": [cx, cy, bottom], "axis": [0, 0, 1],
                                     "radius": r - 0.5 * dx, "length": layers * dx}}]
     liq["count"] = count
