@@ -1,9 +1,13 @@
 # SPH-DEM coupling physics (no DEM-code specifics): a static library on top of the SPH core, its
 # Python binding compiled into the core's `_core` module, and C++ unit tests.
-add_library(sphdem_coupling STATIC src/sph_dem_coupling.cpp src/sphere_volume_kernel.cpp)
+add_library(sphdem_coupling STATIC src/sph_dem_coupling.cpp src/sphere_volume_kernel.cpp src/coupled_step.cpp)
 target_include_directories(sphdem_coupling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_coupling PUBLIC sphdem_core)
 target_compile_options(sphdem_coupling PRIVATE -O3)
+# The per-step path does the Python path's arithmetic (sphdem/coupling/coupled_liquid.py) and gives its
+# numbers bit for bit (tests/test_coupled_step.py): no fused multiply-adds, which numpy does not use. It
+# is a few operations per sphere and sub-step, so this costs nothing measurable.
+set_source_files_properties(src/coupled_step.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # sphdem._core gets the binding from here, so sph_module/ needs no coupling-specific build lines:
 # bindings.cpp calls sphdem::coupling::bind_coupling(m) only when SPHDEM_WITH_COUPLING is defined, so

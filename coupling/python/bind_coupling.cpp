@@ -3,10 +3,13 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/eigen.h>
 
+#include <limits>
 #include <memory>
 #include <optional>
 
+#include "sphdem/coupling/coupled_step.hpp"
 #include "sphdem/coupling/darcy.hpp"
 #include "sphdem/coupling/sph_dem_coupling.hpp"
 #include "sphdem/coupling/sphere_volume_kernel.hpp"
@@ -170,6 +173,76 @@ void bind_coupling(py::module_& m) {
                              [](const SphDemCoupling& c) { return copy_rows(c.sphere_relaxation(), 1); },
                              "relaxation factor (1 - exp(-x))/x of each sphere's drag, x = K dt / M (1 without "
                              "masses or DEM step), (n,) copy");
+
+  py::class_<CoupledStepper>(m, "CoupledStepper",
+                             "one coupled DEM step of the liquid in C++ (sub-steps, turning walls, spheres in "
+                             "reach, averaged forces): sphdem/coupling/coupled_liquid.py's per-step path")
+      .def(py::init([](Simulation& sim, std::shared_ptr<SphDemCoupling> coupling, double courant_ratio, double reach,
+                       bool add_radius_to_reach, bool periodic, bool fixed, double release_time) {
+             CoupledStepOptions o;
+             o.courant_ratio = courant_ratio, o.reach = reach, o.add_radius_to_reach = add_radius_to_reach;
+             o.periodic = periodic, o.fixed = fixed, o.release_time = release_time;
+             return std::make_unique<CoupledStepper>(sim, std::move(coupling), o);
+           }),
+           py::arg("simulation"), py::arg("coupling"), py::arg("courant_ratio"), py::arg("reach"),
+           py::arg("add_radius_to_reach"), py::arg("periodic"), py::arg("fixed"), py::arg("release_time"),
+           py::keep_alive<1, 2>(), py::keep_alive<1, 3>(),
+           "reach: the kernel support 2h [m] (add_radius_to_reach: plus the largest sphere radius, finite-volume "
+           "spheres); fixed / release_time [s]: the solids are held (no masses handed to the coupling)")
+      .def("add_turning_wall",
+           [](CoupledStepper& st, std::size_t index, const WallPrimitive& wall, const Eigen::Vector3d& point,
+              const Eigen::Matrix3d& axes, const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, double omega,
+              double ramp_time, double start_time, std::optional<double> stop_time, double initial_angle,
+              double angle0) {
+             TurningWall w;
+             w.index = index, w.wall = wall, w.pivot = pivot, w.axis = axis, w.angle0 = angle0;
+             w.wall.point = point, w.wall.axes = axes;
+             w.schedule = TurnSchedule{omega, ramp_time, start_time,
+                                       stop_time.value_or(std::numeric_limits<double>::infinity()), initial_angle};
+             st.add_turning_wall(w);
+           },
+           py::arg("index"), py::arg("wall"), py::arg("point"), py::arg("axes"), py::arg("pivot"), py::arg("axis"),
+           py::arg("omega"), py::arg("ramp_time"),
+           py::arg("start_time"), py::arg("stop_time"), py::arg("initial_angle"), py::arg("angle0"),
+           "a wall (engine index; its primitive, whose pose at the schedule's angle angle0 [rad] is point [m] and "
+           "axes (columns)) turning about the unit axis "
+           "through pivot [m] on the schedule omega [rad/s], ramp_time, start_time, stop_time (None: never) [s], "
+           "initial_angle [rad] (sphdem.scene.rotation_schedule.BladeSchedule)")
+      .def_property_readonly("turning_walls", &CoupledStepper::turning_walls)
+      .def_property_readonly("selected",
+                             [](const CoupledStepper& st) {
+                               const auto& sel = st.selected();
+                               py::array_t<std::int64_t> out(py::ssize_t(sel.size()));
+                               std::copy(sel.begin(), sel.end(), out.mutable_data());
+                               return out;
+                             },
+                             "indices of the spheres handed to the coupling at the last evaluation, (m,) copy")
+      .def("place_walls", &CoupledStepper::place_walls, py::arg("t"), "the turning walls at their pose at time t [s]")
+      .def("step",
+           [](CoupledStepper& st, DoubleArray start, DoubleArray start_other, DoubleArray end, DoubleArray end_other,
+              DoubleArray mass, double dem_dt) {
+             if (mass.ndim() != 1) throw ParameterError("array 'mass' must be 1-D (n,)");
+             const std::size_t n = std::size_t(mass.shape(0));
+             check_rows(start, n, 7, "start");
+             check_rows(end, n, 7, "end");
+             check_rows(start_other, n, 3, "start_other");
+             check_rows(end_other, n, 3, "end_other");
+             py::array_t<double> forces({py::ssize_t(n), py::ssize_t(3)});
+             const CoupledStepReport r = st.step(start.data(), start_other.data(), end.data(), end_other.data(),
+                                                 mass.data(), n, dem_dt, forces.mutable_data());
+             py::dict report;
+             report["substeps"] = r.substeps;
+             report["first_limit"] = r.first_limit;
+             report["bound"] = r.bound;
+             report["explicit_drag_limit"] = r.explicit_drag_limit;
+             report["spheres_in_reach"] = r.spheres_in_reach;
+             return py::make_tuple(forces, report);
+           },
+           py::arg("start"), py::arg("start_other"), py::arg("end"), py::arg("end_other"), py::arg("mass"),
+           py::arg("dem_dt"),
+           "one DEM step of dem_dt [s]: the spheres (n, 7: x y z vx vy vz R) and the DEM's other forces on them "
+           "(n, 3) [N] at its start and end, their masses (n,) [kg]; returns (forces (n, 3) [N] averaged over the "
+           "sub-steps, {substeps, first_limit [s], bound, explicit_drag_limit [s], spheres_in_reach})");
 }
 
 }  // namespace sphdem::coupling

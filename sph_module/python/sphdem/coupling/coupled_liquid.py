@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time as wallclock
 
@@ -52,10 +53,13 @@ def describe_timings(t: dict) -> str:
     per_step = 1e3 / max(1, t["coupled_steps"])
     parts = [f"wall {t['wall_s']:.3g} s ({per_step * t['wall_s']:.3g} ms per coupled step)",
              f"liquid {t['liquid_s']:.3g} s", f"coupling {t['coupling_s']:.3g} s", f"recording {t['record_s']:.3g} s",
-             f"Python glue {t['glue_s']:.3g} s", f"DEM + exchange + waits {t['outside_liquid_s']:.3g} s"]
+             f"glue {t['glue_s']:.3g} s (Python, sphere hand-over)", f"DEM + exchange + waits {t['outside_liquid_s']:.3g} s"]
     if "dem_s" in t:
         parts.append(f"(of which DEM {t['dem_s']:.3g} s, exchange {t['exchange_s']:.3g} s)")
-    return ", ".join(parts)
+    text = ", ".join(parts)
+    if "cpp_steps" in t:
+        text += f"; {t['cpp_steps']} of {t['coupled_steps']} coupled steps in C++"
+    return text
 
 
 class CoupledLiquid:
@@ -107,6 +111,8 @@ class CoupledLiquid:
         self.n_sub = 1
         self.logged_sub = (0, "")  # (sub-steps per DEM step, bound) last written to the log
         self._init_reach()
+        self.stepper = None  # the C++ per-step path, built by start() (_build_stepper)
+        self.cpp_steps = 0  # coupled steps it took
         self.selected = None
         self.dem_dt = float("nan")
         self.force_sum = None  # sum of tau_k F_k over the sub-steps of the DEM step under way [N s]
@@ -130,7 +136,28 @@ class CoupledLiquid:
         self.sim.refresh_rates()
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies))
         self.start_wall = self.last_progress = wallclock.perf_counter()
+        self._build_stepper()
         return self._forces()
+
+    def _build_stepper(self) -> None:
+        """The C++ per-step path (sphdem._core.CoupledStepper), when every driver's motion is one it can do
+        (turning walls without dummy particles, or none); SPHDEM_PYTHON_STEP=1 keeps every step in Python
+        (tests/test_coupled_step.py compares the two)."""
+        self.stepper = None
+        if os.environ.get("SPHDEM_PYTHON_STEP") == "1":
+            return
+        walls = [d.turning_walls(self.sim) for d in self.drivers]
+        if any(w is None for w in walls):
+            return
+        solids = self.scene["solids"]
+        stepper = _core.CoupledStepper(
+            self.sim, self.coupling, courant_ratio=self.courant_ratio, reach=self.reach,
+            add_radius_to_reach=self.coupling_values.get("sphere_model") == "finite_volume",
+            periodic=self.periodic, fixed=bool(solids["fixed"]), release_time=float(solids["release_time"]))
+        for index, w, point, axes, pivot, axis, schedule, angle0 in (e for group in walls for e in group):
+            stepper.add_turning_wall(index, w, point, axes, pivot, axis, schedule.omega, schedule.ramp_time,
+                                     schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
+        self.stepper = stepper
 
     def coupling_stats(self) -> dict:
         """The coupling's state in the bed at the last evaluation, per sphere within reach and per liquid
@@ -223,6 +250,7 @@ class CoupledLiquid:
         self.bodies, self.forces = arrays["bodies"], arrays["forces"]
         self._set_masses(self.bodies)
         self.recorder = CoupledRecorder(self.result_file, len(self.bodies), resume=True)
+        self._build_stepper()
         # A checkpoint written before the drivers held the mixer's counters at its top level.
         states = counters.get("drivers") or [counters] * len(self.drivers)
         for d, state in zip(self.drivers, states):
@@ -255,13 +283,7 @@ class CoupledLiquid:
         limit, bound = sim.stable_limit()
         limit *= self.courant_ratio
         n_sub = max(1, math.ceil(dem_dt / limit * (1 - 1e-12)))
-        last_n, last_bound = self.logged_sub
-        if bound != last_bound or not 0.8 * last_n <= n_sub <= 1.25 * last_n:
-            # Said when the sub-cycling starts, changes its bound or changes by more than 25 %, so the log
-            # shows what holds the liquid back without a line per step.
-            log(f"t = {sim.time:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
-                f"(its step {limit:.3g} s, set by the {bound})")
-            self.logged_sub = (n_sub, bound)
+        self._log_substeps(n_sub, limit, dem_dt, bound)
         self.coupling.set_dem_time_step(dem_dt)
         tau = dem_dt / n_sub
         remaining, taken = dem_dt, 1
@@ -283,6 +305,16 @@ class CoupledLiquid:
         self.n_sub = taken
         self.last_tau = remaining
         self._begin_substep(remaining)
+
+    def _log_substeps(self, n_sub: int, limit: float, dem_dt: float, bound: str) -> None:
+        """Said when the sub-cycling starts, changes its bound or changes by more than 25 %, so the log
+        shows what holds the liquid back without a line per step."""
+        n_sub = max(1, n_sub)
+        last_n, last_bound = self.logged_sub
+        if bound != last_bound or not 0.8 * last_n <= n_sub <= 1.25 * last_n:
+            log(f"t = {self.sim.time:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
+                f"(its step {limit:.3g} s, set by the {bound})")
+            self.logged_sub = (n_sub, bound)
 
     def finish(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
         entered = wallclock.perf_counter()
@@ -309,8 +341,47 @@ class CoupledLiquid:
         return forces
 
     def step(self, bodies: np.ndarray, dem_dt: float, dem_forces: np.ndarray | None = None) -> np.ndarray:
+        """One DEM step: begin() and finish(), or, when nothing is due in Python (a record, a snapshot, a
+        driver's record), the same step in C++ (the stepper)."""
+        if self._fast_step_possible(bodies):
+            return self._fast_step(bodies, dem_dt, dem_forces)
         self.begin(dem_dt)
         return self.finish(bodies, dem_forces)
+
+    def _fast_step_possible(self, bodies: np.ndarray) -> bool:
+        if getattr(self, "stepper", None) is None or self.bodies is None:
+            return False
+        n = len(bodies)
+        if len(self.bodies) != n or len(getattr(self, "sphere_mass", ())) != n:
+            return False  # (the Python path then hands no masses, as _set_spheres does)
+        t = self.sim.time
+        if t >= self.next_series * (1 - 1e-12):
+            return False
+        if (self.snap_dt > 0 or self.result_file.n_snapshots == 0) and t >= self.next_snap * (1 - 1e-12):
+            return False
+        return not any(d.record_due(t) for d in self.drivers)
+
+    def _fast_step(self, bodies: np.ndarray, dem_dt: float, dem_forces: np.ndarray | None) -> np.ndarray:
+        entered = wallclock.perf_counter()
+        self.dem_dt = dem_dt
+        end = np.asarray(bodies, dtype=float)
+        start_other = self._other_forces(self.bodies)
+        self.dem_forces = None if dem_forces is None else np.asarray(dem_forces, dtype=float)
+        end_other = self._other_forces(end)
+        forces, report = self.stepper.step(self.bodies, start_other, end, end_other, self.sphere_mass, dem_dt)
+        self._log_substeps(math.ceil(dem_dt / report["first_limit"] * (1 - 1e-12)), report["first_limit"],
+                           dem_dt, report["bound"])
+        self.bodies, self.forces = end, forces
+        self.selected_by_stepper = True
+        self.n_sub = report["substeps"]
+        self.cpp_steps += 1
+        self.substeps_total += self.n_sub
+        self.exchanged_total += len(end)
+        self.exchanges += 1
+        self.explicit_drag_min = min(self.explicit_drag_min, report["explicit_drag_limit"])
+        self.inside_s += wallclock.perf_counter() - entered
+        self._progress()
+        return forces
 
     def end_without_spheres(self) -> None:
         """The DEM ended after begin(): finish the begun step with the last sphere states."""
@@ -348,8 +419,10 @@ class CoupledLiquid:
         engine = sum(stages.values())
         segment_wall = wallclock.perf_counter() - self.start_wall
         return {"wall_s": wall, "liquid_s": engine - coupling, "coupling_s": coupling, "record_s": self.record_s,
-                # Python between the liquid's C++ stages: sub-step control, sphere hand-over, force sums
+                # between the liquid's C++ stages: sub-step control, sphere hand-over, force sums (in
+                # Python, or in the C++ stepper outside the engine's stages)
                 "glue_s": max(0.0, self.inside_s - engine - self.record_s),
+                "cpp_steps": self.cpp_steps,
                 # the DEM's step, the exchange and the waits for the other side: everything outside
                 "outside_liquid_s": max(0.0, segment_wall - self.inside_s),
                 "coupled_steps": self.exchanges, "liquid_steps": int(self.sim.step_count)}
@@ -360,6 +433,18 @@ class CoupledLiquid:
         self.sim.begin_step()
         for d in self.drivers:
             d.move(self.sim, t_new)
+
+    @property
+    def selected(self) -> np.ndarray | None:
+        """Indices of the spheres handed to the coupling at its last evaluation (None: all)."""
+        if getattr(self, "selected_by_stepper", False):
+            return None if self.periodic else self.stepper.selected
+        return self._selected
+
+    @selected.setter
+    def selected(self, value) -> None:
+        self._selected = value
+        self.selected_by_stepper = False
 
     def _set_spheres(self, bodies: np.ndarray) -> None:
         """Hands the coupling the spheres within reach of the liquid: a sphere whose centre lies farther
@@ -403,5 +488,6 @@ class CoupledLiquid:
         d = self.sim.diagnostics()
         log(f"t = {self.sim.time:.4g}/{self.scene['time']['end']:.4g} s, DEM dt {self.dem_dt:.3g} s x "
             f"{self.n_sub} liquid sub-step(s), vmax {d['max_speed']:.3g} m/s, {len(self.bodies)} coupled spheres"
+            + (f" ({len(self.selected)} within reach of the liquid)" if self.selected is not None else "")
             + "".join(f", {text}" for text in (driver.progress() for driver in self.drivers) if text))
         self.last_progress = now

@@ -30,6 +30,17 @@ class Driver:
     def record(self, t: float, bodies, sim, force: bool = False, coupling_stats=None) -> None:
         """Record what is due at time t [s]; `force`: the final state of a completed run."""
 
+    def record_due(self, t: float) -> bool:
+        """Whether record() has something to do at time t [s]. A driver that records without saying when
+        is always due (its coupled steps then take the Python path)."""
+        return type(self).record is not Driver.record
+
+    def turning_walls(self, sim) -> list | None:
+        """What move() does, for the C++ per-step path (sphdem.coupling.coupled_liquid, CoupledStepper):
+        RotatingWalls.turning_walls() entries, [] when the driver moves nothing, None when its motion is
+        not one the C++ path can do (its coupled steps then take the Python path)."""
+        return [] if type(self).move is Driver.move else None
+
     def rows(self) -> dict:
         """{result-file group: rows written}, so a restart cuts the file back to the checkpoint."""
         return {}
@@ -56,3 +67,6 @@ class SceneWallMotion(Driver):
     def move(self, sim, t: float) -> None:
         if self.walls:
             self.walls.place(sim, t)
+
+    def turning_walls(self, sim) -> list | None:
+        return self.walls.turning_walls(sim)

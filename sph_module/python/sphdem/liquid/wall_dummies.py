@@ -42,6 +42,11 @@ def register(sim, particles: dict, primitives: list) -> None:
         _REGISTRY[sim] = walls
 
 
+def has_dummies(sim, index: int) -> bool:
+    """Whether wall `index` of sim carries dummy particles that move with it."""
+    return index in _REGISTRY.get(sim, {})
+
+
 def place_wall(sim, index: int, wall) -> None:
     """sim.set_wall(index, wall), and the wall's dummies to its pose, with its rigid velocity."""
     sim.set_wall(index, wall)

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from sphdem.liquid.wall_dummies import place_wall
+from sphdem.liquid.wall_dummies import has_dummies, place_wall
 from sphdem.scene.rotation_schedule import BladeSchedule
 
 
@@ -72,6 +72,15 @@ class RotatingWalls:
             w.axes = turn @ axes0
             w.angular_velocity = omega
             place_wall(sim, index, w)
+
+    def turning_walls(self, sim) -> list | None:
+        """(index, primitive at angle0, pivot, axis, schedule, angle0) per wall, for the C++ per-step path
+        (sphdem._core.CoupledStepper.add_turning_wall); None when a wall carries dummy particles (they move
+        with it here, in Python: sphdem.liquid.wall_dummies)."""
+        if any(has_dummies(sim, index) for index, *_ in self.walls):
+            return None
+        return [(index, w, arm0 + pivot, axes0, pivot, axis, schedule, angle0)
+                for index, w, arm0, axes0, pivot, axis, schedule, angle0, _ in self.walls]
 
     def advance(self, sim, end_time: float, max_steps: int) -> None:
         """sim.advance one step at a time, the walls placed at each step's end time between its halves."""

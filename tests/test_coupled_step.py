@@ -1,0 +1,105 @@
+"""The coupled liquid's C++ per-step path (sphdem._core.CoupledStepper, issue 13 item 1) is its Python
+path: the same sub-steps, turning walls, spheres within reach and averaged forces, so a run gives the same
+numbers either way (SPHDEM_PYTHON_STEP=1 keeps every step in Python)."""
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import REPO
+from sphdem import _core
+from sphdem.mixer_experiment import run_mixer
+from sphdem.scene import overrides_from
+from sphdem.scene.rotation_schedule import BladeSchedule
+
+MIXER = REPO / "studies" / "mixer" / "scene.json"
+TINY = ["mixer.vessel_diameter=0.2", "mixer.vessel_height=0.2", "mixer.blade_length=0.096",
+        "mixer.blade_height=0.0225", "mixer.solid_count=250", "mixer.start_time=0.02", "mixer.ramp_time=0.03",
+        "mixer.rve_size=[0.06,0.06,0.06]", "mixer.record_interval=0.01", "time.end=0.08"]
+
+
+def test_the_stepper_turns_a_wall_as_the_python_driver_does(tmp_path):
+    # The paddle of studies/rotating_paddle, given a stop and a start angle so every piece of the
+    # schedule is met: placed by the Python driver (sphdem.liquid.wall_motion) and by the stepper's own
+    # copy of the schedule and rotation, at times in each piece (at rest, ramp, full speed, stopped).
+    from sphdem import scene as scene_mod
+    from sphdem.coupling.drivers import SceneWallMotion
+    from sphdem.coupling.setup import make_coupling
+    from sphdem.liquid.build import make_simulation
+    raw = json.loads((REPO / "studies" / "rotating_paddle" / "scene.json").read_text())
+    raw["walls"][3]["rotation"] |= {"start_time": 0.05, "stop_time": 0.4}
+    path = tmp_path / "paddle.json"
+    path.write_text(json.dumps(raw))
+    scene = scene_mod.load(path)
+    py_sim, _ = make_simulation(scene)
+    cpp_sim, _ = make_simulation(scene)
+    driver = SceneWallMotion(scene)
+    entries = driver.turning_walls(cpp_sim)
+    assert len(entries) == 1
+    coupling, _ = make_coupling(scene, cpp_sim)
+    stepper = _core.CoupledStepper(cpp_sim, coupling, courant_ratio=1.0, reach=0.01, add_radius_to_reach=False,
+                                   periodic=False, fixed=False, release_time=0.0)
+    for index, w, point, axes, pivot, axis, schedule, angle0 in entries:
+        stepper.add_turning_wall(index, w, point, axes, pivot, axis, schedule.omega, schedule.ramp_time,
+                                 schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
+    turned = 0.0
+    for t in (0.0, 0.05, 0.08, 0.15, 0.3, 0.4, 0.7):
+        driver.move(py_sim, t)
+        stepper.place_walls(t)
+        a, b = py_sim.config.walls[3], cpp_sim.config.walls[3]
+        assert np.max(np.abs(np.asarray(a.point) - np.asarray(b.point))) < 1e-15
+        assert np.max(np.abs(np.asarray(a.axes) - np.asarray(b.axes))) < 1e-15
+        assert np.max(np.abs(np.asarray(a.angular_velocity) - np.asarray(b.angular_velocity))) < 1e-15
+        turned = max(turned, abs(math.atan2(np.asarray(b.axes)[1, 0], np.asarray(b.axes)[0, 0])))
+    assert turned > 0.3  # it did turn (2 rad/s for 0.35 s after a 0.1 s ramp: 0.6 rad, less the ramp's half)
+    assert BladeSchedule(2.0, 0.1, 0.05, 0.4).angular_velocity(0.7) == 0.0
+
+
+@pytest.fixture(scope="module")
+def paired_runs(tmp_path_factory):
+    """The tiny mixer with the liquid in the bed (the blades sweep it; finite-volume spheres, implicit drag,
+    1 liquid sub-step) and on top of it with the explicit solver (the drag bound: 2-3 sub-steps per DEM
+    step), each once through the C++ path and once through the Python path, from one bed."""
+    d = tmp_path_factory.mktemp("cstep")
+    bed = [f"mixer.packing_file={d / 'bed.npz'}"]
+    cases = {"wet": TINY + bed + ["mixer.liquid_placement=in_bed", "mixer.liquid_content=0.3"],
+             "explicit": TINY + bed + ["liquid.viscosity_solver=explicit"]}
+    runs = {}
+    mp = pytest.MonkeyPatch()
+    try:
+        for name, sets in cases.items():
+            for path in ("cpp", "python"):
+                mp.setenv("SPHDEM_PYTHON_STEP", "1" if path == "python" else "0")
+                out = d / f"{name}_{path}.h5"
+                assert run_mixer(MIXER, out, overrides_from(sets), timeout_s=600, plots=False, dem="liggghts") == 0
+                runs[name, path] = out
+    finally:
+        mp.undo()
+    return runs
+
+
+@pytest.mark.parametrize("case", ["wet", "explicit"])
+def test_the_cpp_step_gives_the_python_steps_numbers(paired_runs, case):
+    cpp, python = paired_runs[case, "cpp"], paired_runs[case, "python"]
+    with h5py.File(cpp, "r") as a, h5py.File(python, "r") as b:
+        ta, tb = dict(a["timings"].attrs), dict(b["timings"].attrs)
+        # The C++ path took every coupled step but those with a record due (a series row, a mixer frame or
+        # a snapshot; several may fall on one step).
+        assert tb["cpp_steps"] == 0
+        due = a["series/time"].shape[0] + a["mixer/time"].shape[0] + len(a["snapshots"])
+        assert ta["coupled_steps"] - due <= ta["cpp_steps"] < ta["coupled_steps"], (ta, due)
+        assert ta["liquid_steps"] == tb["liquid_steps"] and ta["coupled_steps"] == tb["coupled_steps"]
+        if case == "explicit":  # the sub-step loop ran (the explicit drag bound)
+            assert ta["liquid_steps"] > 1.5 * ta["coupled_steps"], ta
+        # Same arithmetic in the same order: the liquid and the solids agree to round-off (measured: bit
+        # for bit) over the run, with the blades turning through the liquid since t = 0.02 s.
+        for key in ("liquid_position", "liquid_velocity", "solid_position", "solid_velocity"):
+            x, y = a["mixer"][key][()], b["mixer"][key][()]
+            assert x.shape == y.shape and len(x) >= 8
+            assert np.max(np.abs(x - y)) <= 1e-12, key
+        # The liquid's force on all spheres (recorded every series row, most of them after C++ steps).
+        fa, fb = a["coupled/total_force_on_spheres"][()], b["coupled/total_force_on_spheres"][()]
+        assert np.max(np.abs(fa)) > 1.0  # [N]: the liquid bears on the bed (3.8 N on top of it, 1.3 kN in it)
+        assert np.max(np.abs(fa - fb)) <= 1e-12 * np.max(np.abs(fb))
