@@ -15,6 +15,8 @@ and, from the fastest LIGGGHTS case at ~20k, the wall time the paper-size run (2
 
     /usr/bin/python3 benchmarks/mixer_backends.py             # both sizes (~25 min with the 20k fill)
     /usr/bin/python3 benchmarks/mixer_backends.py --quick     # ~5k only, 0.01 s per case
+Each size also runs LIGGGHTS on 1 rank as before issue 13 item 1 (explicit viscosity and drag, every step in
+Python: BEFORE), the baseline of the same run.
 Output: benchmarks/results/mixer_backends.json and .png
 """
 from __future__ import annotations
@@ -23,6 +25,7 @@ import argparse
 import ast
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -71,8 +74,13 @@ def split(out: Path, dem: str) -> dict:
             "fluid_wall_s": wall, "timings": timings}
 
 
-def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, work: Path) -> dict:
-    out = work / f"{dem}_{parallel}_{count}.h5"
+# The per-step path as it was before issue 13 item 1 (2026-12-21), run in the same benchmark as the
+# baseline: every coupled step in Python and the mixer's explicit viscosity and drag.
+BEFORE = {"sets": ["liquid.viscosity_solver=explicit"], "env": {"SPHDEM_PYTHON_STEP": "1"}}
+
+
+def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, work: Path, before: bool = False) -> dict:
+    out = work / f"{dem}_{parallel}_{count}{'_before' if before else ''}.h5"
     sets = [f"mixer.solid_count={count}", f"mixer.packing_file={bed}", "mixer.refill=never", "mixer.start_time=0",
             "mixer.ramp_time=0.005", f"time.end={sim_time}", "mixer.record_interval=1.0",
             # The series default is time.end / 200, every 4-9 steps of these short runs: 0.5 ms per step of
@@ -81,10 +89,23 @@ def run_case(dem: str, parallel: int, count: int, bed: Path, sim_time: float, wo
             "output.progress_interval=30"]
     if dem == "yade":
         sets.append(f"dem.threads={parallel}")
+    if before:
+        sets += BEFORE["sets"]
+    saved = {k: os.environ.get(k) for k in BEFORE["env"]}
+    os.environ.update(BEFORE["env"] if before else {k: "0" for k in BEFORE["env"]})
     start = time.perf_counter()
-    rc = run_mixer(SCENE, out, overrides_from(sets), timeout_s=3600, plots=False, dem=dem, ranks=parallel if dem == "liggghts" else 1)
+    try:
+        rc = run_mixer(SCENE, out, overrides_from(sets), timeout_s=3600, plots=False, dem=dem,
+                       ranks=parallel if dem == "liggghts" else 1)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     row = {"backend": dem, "parallel": parallel, "parallel_kind": "MPI ranks" if dem == "liggghts" else "threads",
-           "solids": count, "simulated_s": sim_time, "exit": rc, "total_wall_s": time.perf_counter() - start}
+           "solids": count, "simulated_s": sim_time, "exit": rc, "total_wall_s": time.perf_counter() - start,
+           "variant": "before" if before else "now"}
     if rc == 0:
         row |= split(out, dem)
     print(json.dumps(row), flush=True)
@@ -96,7 +117,8 @@ def plot(rows: list[dict], png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     ok = [r for r in rows if r.get("exit") == 0]
-    labels = [f"{r['backend']}\n{r['parallel']} {'rk' if r['backend'] == 'liggghts' else 'th'}\n{r['solids']}" for r in ok]
+    labels = [f"{r['backend']}\n{r['parallel']} {'rk' if r['backend'] == 'liggghts' else 'th'}\n{r['solids']}"
+              + ("\nbefore" if r.get("variant") == "before" else "") for r in ok]
     fig, ax = plt.subplots(figsize=(1.2 * len(ok) + 2, 4))
     bottom = [0.0] * len(ok)
     for key, colour in (("dem_ms", "tab:grey"), ("liquid_ms", "tab:blue"), ("exchange_ms", "tab:orange")):
@@ -126,10 +148,12 @@ def main(argv=None) -> int:
     rows = []
     for count in counts:
         bed = bed_for(count, beds)
+        rows.append(run_case("liggghts", 1, count, bed, sim_time, work, before=True))
         for dem, parallel in (("liggghts", 1), ("liggghts", 2), ("yade", 1), ("yade", 2)):
             rows.append(run_case(dem, parallel, count, bed, sim_time, work))
     summary = {}
-    lig20 = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == max(counts) and r.get("exit") == 0]
+    lig20 = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == max(counts) and r.get("exit") == 0
+             and r["variant"] == "now"]
     if lig20:
         best = min(lig20, key=lambda r: r["ms_per_step"])
         dt = sim_time / best["steps"]
@@ -141,7 +165,16 @@ def main(argv=None) -> int:
         if r["backend"] == "yade" and r.get("exit") == 0:
             r["overhead_over_dem"] = (r["liquid_ms"] + r["exchange_ms"]) / r["dem_ms"]
     for count in counts:
-        lig = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == count and r.get("exit") == 0]
+        lig = [r for r in rows if r["backend"] == "liggghts" and r["solids"] == count and r.get("exit") == 0
+               and r["variant"] == "now"]
+        base = [r for r in rows if r["solids"] == count and r.get("exit") == 0 and r["variant"] == "before"]
+        if lig and base:
+            now = [r for r in lig if r["parallel"] == 1]
+            if now:
+                summary[f"liggghts_speedup_over_before_{count}"] = base[0]["ms_per_step"] / now[0]["ms_per_step"]
+                summary[f"liggghts_overhead_over_dem_{count}"] = {
+                    "before": (base[0]["liquid_ms"] + base[0]["exchange_ms"]) / base[0]["dem_ms"],
+                    "now": (now[0]["liquid_ms"] + now[0]["exchange_ms"]) / now[0]["dem_ms"], "target": 0.20}
         yade = [r for r in rows if r["backend"] == "yade" and r["solids"] == count and r.get("exit") == 0]
         if lig and yade:
             summary[f"speedup_liggghts_over_yade_{count}"] = (min(r["ms_per_step"] for r in yade)

@@ -17,6 +17,13 @@ from sphdem.scene.wall_distance import signed_distances
 START_OVERLAP_LIMIT = 0.01
 
 
+def start_overlap_limit(scene: dict) -> float:
+    """START_OVERLAP_LIMIT, or the overlap a mixer scene's contact is designed for when that is larger
+    (dem.contact.max_overlap: a softer contact, e.g. 10 % of d, settles its bed 3 % into the floor)."""
+    designed = (scene.get("dem") or {}).get("contact", {}).get("max_overlap") if scene.get("mixer") else None
+    return max(START_OVERLAP_LIMIT, float(designed)) if designed else START_OVERLAP_LIMIT
+
+
 def _labeller(scene: dict):
     """Names sphere k of solids.sphere_list's order by the scene key it came from."""
     sol = scene["solids"]
@@ -39,6 +46,7 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
     """Raises SceneError naming the first sphere (scene key) that breaks a rule, and the rule."""
     if len(radii) == 0:
         return
+    limit = start_overlap_limit(scene)
 
     def label(k: int) -> str:  # read the packing file's size only when a sphere must be named
         return _labeller(scene)(k)
@@ -61,21 +69,21 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
         # contact puts it: the spheres touch its mid-surface.
         mid_surface = np.array([0.5 * w["mesh"]["thickness"] if "mesh" in w and w["mesh"]["liquid_side"] == "both"
                                 else 0.0 for w in scene["walls"]])
-        gap = signed_distances(centres, scene["walls"]) + mid_surface - radii[:, None] * (1 - 2 * START_OVERLAP_LIMIT)
+        gap = signed_distances(centres, scene["walls"]) + mid_surface - radii[:, None] * (1 - 2 * limit)
         k, w = np.unravel_index(np.argmin(gap), gap.shape)
         if gap[k, w] < 0:
-            d = gap[k, w] + radii[k] * (1 - 2 * START_OVERLAP_LIMIT)  # from the wall (a sheet's mid-surface)
+            d = gap[k, w] + radii[k] * (1 - 2 * limit)  # from the wall (a sheet's mid-surface)
             name = scene["walls"][w].get("name", f"walls[{w}]")
             where = "behind" if d < 0 else "into"
             raise SceneError(f"{label(int(k))} (radius {radii[k]} m) reaches {where} wall '{name}': its centre is "
-                             f"{d:.4g} m from it; at most {START_OVERLAP_LIMIT:g} of its diameter may overlap a wall")
+                             f"{d:.4g} m from it; at most {limit:g} of its diameter may overlap a wall")
     tree = cKDTree(centres)
     pairs = tree.query_pairs(2 * float(radii.max()), output_type="ndarray")
     if len(pairs):
         i, j = pairs[:, 0], pairs[:, 1]
         overlap = (radii[i] + radii[j] - np.linalg.norm(centres[i] - centres[j], axis=1)) / (2 * np.minimum(radii[i], radii[j]))
         worst = int(np.argmax(overlap))
-        if overlap[worst] > START_OVERLAP_LIMIT:
+        if overlap[worst] > limit:
             a, b = sorted((int(i[worst]), int(j[worst])))
             raise SceneError(f"{label(a)} and {label(b)} overlap by {overlap[worst]:.3g} of the smaller diameter "
-                             f"(at most {START_OVERLAP_LIMIT:g} at the start: the contact would launch them)")
+                             f"(at most {limit:g} at the start: the contact would launch them)")
