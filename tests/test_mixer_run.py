@@ -105,3 +105,22 @@ def test_paraview_opens_the_mixer_frames(tiny_run):
         # Solids move during the run, and the last frame's velocities are not all zero.
         assert np.abs(g["solid_velocity"][-1]).max() > 0
     assert solids_seen["steps"][0][0]["coordinate_sum"] != solids_seen["steps"][-1][0]["coordinate_sum"]
+
+
+def test_exchanging_only_the_solids_within_reach_changes_nothing_but_the_cost(tiny_run, tmp_path):
+    # The tiny run exchanges with YADE only the solids within reach of the liquid (the mixer's default,
+    # coupling.reach_update_steps = 20) and every solid around each frame. The solids left out have no
+    # liquid within reach, so their coupling force is exactly zero: the same run exchanging every solid
+    # gives the same frames (measured: bit for bit), for about a third of the exchanged solids.
+    bed = json.loads(tiny_run.with_suffix(".scene.json").read_text())["mixer"]["packing_file"]  # the same bed
+    full = tmp_path / "full.h5"
+    sets = TINY + ["coupling.reach_update_steps=0", "mixer.refill=never", f"mixer.packing_file={bed}"]
+    assert run_mixer(SCENE, full, overrides_from(sets), timeout_s=600, plots=False) == 0
+    with h5py.File(tiny_run, "r") as a, h5py.File(full, "r") as b:
+        assert b.attrs["mean_exchanged_spheres"] == 250
+        assert 20 < a.attrs["mean_exchanged_spheres"] < 0.6 * 250, a.attrs["mean_exchanged_spheres"]
+        assert a.attrs["list_changes_in_substepped_steps"] == 0
+        for key in ("solid_position", "solid_velocity", "liquid_position", "mixing_index"):
+            x, y = a["mixer"][key][()], b["mixer"][key][()]
+            assert x.shape == y.shape
+            assert np.max(np.abs(x - y)) <= 1e-12, key

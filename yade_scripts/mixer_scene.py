@@ -69,8 +69,40 @@ def engine_seconds():
 
 
 overlap_every = max(1, int(round(0.05 / O.dt)))
+# Only the solids within reach of the liquid are exchanged (coupling.reach_update_steps, the mixer's
+# default): the fluid side writes where its liquid is (sphdem/coupling/reach.py) and the list follows it
+# every reach_steps steps. A /mixer frame holds every solid, so the steps around each frame time
+# exchange them all: the fluid records a frame from the exchange that ends at the first time >= the
+# frame's, which lies in that window whatever the two sides' rounding of the time.
+reach_steps = scene["coupling"]["reach_update_steps"]
+if reach_steps:
+    from sphdem.coupling.reach import spheres_in_reach
+    import numpy as np
+    reach_file = out + ".reach.npz" if out else None
+    ids_array = np.array(ids)
+    exchanged = list(ids)
+    frame_window = 3 * O.dt
+    next_frame = 0.0
+    while next_frame + frame_window < O.time + O.dt:  # frames before this (re)start's first step are written
+        next_frame += m["record_interval"]
+exchanged_total = 0
 start = time.perf_counter()
 while O.iter < steps:
+    if reach_steps:
+        t_end = O.time + O.dt
+        while t_end > next_frame + frame_window:
+            next_frame += m["record_interval"]
+        wanted = exchanged
+        if t_end >= next_frame - frame_window:
+            wanted = ids
+        elif reach_file and O.iter % reach_steps == 0 or len(exchanged) == len(ids):
+            mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids])) if reach_file else None
+            if mask is not None:
+                wanted = ids_array[mask].tolist()
+        if wanted is not exchanged and wanted != exchanged:
+            attach.set_bodies(wanted)
+            exchanged = wanted
+        exchanged_total += len(exchanged)
     # The engine turns the blades by omega dt within this step: omega at the step's middle makes the sum
     # over steps the schedule's integral (exact on the ramp and the plateau).
     rotation.angularVelocity = schedule.angular_velocity(O.time + 0.5 * O.dt)
@@ -90,6 +122,7 @@ angle_error = math.remainder(yade_build.blade_angle(blades[0], math.radians(m["i
 if out:
     with open(out + ".dem.json", "w") as f:
         json.dump({"steps": O.iter, "time": O.time, "wall_seconds": wall, "engine_seconds": engine_seconds(),
+                   "mean_exchanged_solids": exchanged_total / max(1, O.iter) if reach_steps else len(ids),
                    "max_overlap_fraction": max_overlap, "blade_angle_error_rad": angle_error,
                    "solids": len(ids), "dt": O.dt}, f, indent=1)
 print(f"[yade] done: {O.iter} steps in {wall:.1f} s; largest overlap {100 * max_overlap:.3g} % of d; blade angle "

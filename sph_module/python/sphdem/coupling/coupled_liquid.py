@@ -111,6 +111,8 @@ class CoupledLiquid:
         self.n_sub = 1
         self.logged_sub = (0, "")  # (sub-steps per DEM step, bound) last written to the log
         self._init_reach()
+        self.reach_limited = bool(scene["coupling"].get("reach_update_steps"))  # the DEM's list may change
+        self.list_changes_in_substeps = 0
         self.stepper = None  # the C++ per-step path, built by start() (_build_stepper)
         self.cpp_steps = 0  # coupled steps it took
         self.selected = None
@@ -204,10 +206,26 @@ class CoupledLiquid:
     def _set_masses(self, bodies: np.ndarray) -> None:
         """The DEM masses [kg] and step [s] the coupling needs for the drag's relaxation factor (the step is
         set again by every begin(); the scene's, when it has one, serves the first exchange)."""
-        self.sphere_mass = self.scene["solids"]["density"] * (4.0 / 3.0) * math.pi * np.asarray(bodies)[:, 6] ** 3
-        self.sphere_weight = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]  # [N]
+        self._compute_masses(bodies)
         if self.scene["dem"]["dt"]:
             self.coupling.set_dem_time_step(self.scene["dem"]["dt"])
+
+    def _compute_masses(self, bodies: np.ndarray) -> None:
+        """Each sphere's DEM mass [kg] and weight [N], from its radius (the exchanged list may change)."""
+        self.sphere_mass = self.scene["solids"]["density"] * (4.0 / 3.0) * math.pi * np.asarray(bodies)[:, 6] ** 3
+        self.sphere_weight = self.sphere_mass[:, None] * np.asarray(self.scene["gravity"], float)[None, :]  # [N]
+
+    def _list_changed(self, before: np.ndarray | None, after: np.ndarray) -> bool:
+        """Whether the DEM handed over another list of spheres than the last (a reach-limited exchange,
+        coupling.reach_update_steps): another count, or a row that is no longer the same sphere (one
+        step moves a sphere by far less than its radius; `before` has been moved kinematically to the
+        step's end)."""
+        if before is None or len(before) != len(after):
+            return True
+        if not self.reach_limited or not len(after):
+            return False
+        moved = np.abs(after[:, 0:3] - before[:, 0:3]).max(axis=1)
+        return bool(np.any(moved > 0.5 * after[:, 6]) or np.any(after[:, 6] != before[:, 6]))
 
     def _init_reach(self) -> None:
         self.liquid_mask = np.asarray(self.sim.kind) == 0
@@ -325,7 +343,11 @@ class CoupledLiquid:
     def _finish(self, bodies: np.ndarray, dem_forces: np.ndarray | None = None) -> np.ndarray:
         # Kept without a copy (1 MB per step at 20k solids): both backends hand over a fresh array each
         # step, which the next begin() may move kinematically.
+        before = self.bodies
         self.bodies = np.asarray(bodies, dtype=float)
+        changed = self._list_changed(before, self.bodies)
+        if changed:
+            self._compute_masses(self.bodies)
         self.dem_forces = None if dem_forces is None else np.asarray(dem_forces, dtype=float)
         self._set_spheres(self.bodies)
         self.sim.end_step()
@@ -333,7 +355,15 @@ class CoupledLiquid:
         self.exchanged_total += len(self.bodies)
         self.exchanges += 1
         forces = self._forces()
-        if self.n_sub > 1 and self.force_sum is not None and self.force_sum.shape == forces.shape:
+        if self.n_sub > 1 and changed:
+            # The earlier sub-steps' forces belong to the spheres of the last list: their impulse cannot be
+            # handed to this one, so the DEM gets this sub-step's force for the whole step. Counted and
+            # reported (result attribute list_changes_in_substepped_steps); 0 in the mixers measured.
+            self.list_changes_in_substeps += 1
+            if self.list_changes_in_substeps == 1:
+                log(f"t = {self.sim.time:.4g} s: the exchanged list changed within a sub-stepped DEM step "
+                    f"({self.n_sub} sub-steps): the DEM gets the last sub-step's forces for it (counted)")
+        elif self.n_sub > 1 and self.force_sum is not None and self.force_sum.shape == forces.shape:
             forces = self.forces = (self.force_sum + self.last_tau * forces) / self.dem_dt
         # What an explicit drag would have needed (with the implicit solver it does not bound the step).
         self.explicit_drag_min = min(self.explicit_drag_min, self.coupling.explicit_drag_limit)
@@ -396,6 +426,7 @@ class CoupledLiquid:
             for d in self.drivers:
                 d.record(self.sim.time, self.bodies, self.sim, force=True, coupling_stats=self.coupling_stats)
         f.f.attrs["mean_exchanged_spheres"] = self.exchanged_total / max(1, self.exchanges)
+        f.f.attrs["list_changes_in_substepped_steps"] = self.list_changes_in_substeps
         f.f.attrs["explicit_drag_limit_min_s"] = self.explicit_drag_min
         f.f.attrs["stage_seconds"] = str(self.sim.stage_seconds())
         for key, value in (attrs or {}).items():

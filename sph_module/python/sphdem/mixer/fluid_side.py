@@ -138,6 +138,10 @@ class MixerFluidSide(Driver):
         if not force and t < self.next_frame * (1 - 1e-12) - 1e-15:
             return
         self.next_frame += self.m["record_interval"]
+        if len(bodies) != self.m["solid_count"]:  # a reach-limited exchange must hand every solid here
+            raise RuntimeError(f"mixer frame at t = {t:.6g} s: the DEM handed {len(bodies)} of the "
+                               f"{self.m['solid_count']} solids (yade_scripts/mixer_scene.py exchanges all of "
+                               "them around each frame time)")
         solids = bodies[:, 0:3]
         is_liquid = np.asarray(sim.kind) == 0
         liquid = np.asarray(sim.position)[is_liquid]

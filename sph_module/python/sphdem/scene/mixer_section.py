@@ -18,6 +18,8 @@ from sphdem.scene.mixer_geometry import MixerGeometry
 from sphdem.scene.rotation_schedule import BladeSchedule
 from sphdem.scene.values import SceneError, fill_section as _fill, number as _number, vector3 as _vector
 
+MIXER_REACH_UPDATE_STEPS = 20  # DEM steps between updates of YADE's exchanged list (coupling.reach_update_steps)
+
 MIXER_SCHEMA = {
     "vessel_diameter": (0.4, "[m] (Table 3)"),
     "vessel_height": (0.4, "[m] (Table 3); closed by a lid"),
@@ -205,8 +207,12 @@ def expand(raw: dict) -> dict:
     # liquid step of 1e-7 s. How C carries over between scales is not settled (it has units of m^2 while
     # lambda should depend on h/R), so the mixer follows the paper unless the scene says otherwise.
     cp.setdefault("darcy_constant", 8.07e-7)
-    if cp.get("reach_update_steps", 0):
-        raise SceneError("coupling.reach_update_steps must be 0 in a mixer scene: every solid is recorded each frame")
+    # YADE exchanges only the solids within reach of the liquid, refreshed every 20 DEM steps, and every
+    # solid around each /mixer frame (yade_scripts/mixer_scene.py): FoamCoupling's exchange costs ~1 us
+    # per solid and step, and on top of the bed the liquid reaches 7-30 % of them. Checkpoints need the
+    # whole list (sphdem/yade/coupled_run.py), so a scene that writes them exchanges every solid.
+    wants_checkpoints = bool((raw.get("output") or {}).get("checkpoint_interval"))
+    cp.setdefault("reach_update_steps", 0 if wants_checkpoints else MIXER_REACH_UPDATE_STEPS)
     dem = raw.setdefault("dem", {})
     if m["blades_from_dem"]:
         if not isinstance(m["blades_from_dem"], bool):

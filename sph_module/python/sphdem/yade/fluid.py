@@ -80,7 +80,7 @@ def run(scene: dict, out_path: str, silence_timeout: float, restart_from: str | 
             if coupled_checkpoint.due(scene, dem_iter):
                 liquid.write_checkpoint(coupled_checkpoint.liquid_path(out_path, dem_iter), dem_iter)
                 coupled_checkpoint.prune(out_path, "liquid")
-            if reach_steps and sim.step_count % reach_steps == 0:
+            if reach_steps and liquid.exchanges % reach_steps == 0:  # DEM steps (the liquid may sub-step)
                 positions = np.asarray(sim.position)[np.asarray(sim.kind) == 0]
                 width = cell_width(sim.config.fluid.smoothing_length, max_radius,
                                    2 * sim.diagnostics()["max_speed"] + 1e-3, reach_steps, dem_dt)
