@@ -41,8 +41,8 @@ def test_the_stepper_turns_a_wall_as_the_python_driver_does(tmp_path):
     coupling, _ = make_coupling(scene, cpp_sim)
     stepper = _core.CoupledStepper(cpp_sim, coupling, courant_ratio=1.0, reach=0.01, add_radius_to_reach=False,
                                    periodic=False, fixed=False, release_time=0.0)
-    for index, w, point, axes, pivot, axis, schedule, angle0 in entries:
-        stepper.add_turning_wall(index, w, point, axes, pivot, axis, schedule.omega, schedule.ramp_time,
+    for index, w, arm, axes, pivot, axis, schedule, angle0 in entries:
+        stepper.add_turning_wall(index, w, arm, axes, pivot, axis, schedule.omega, schedule.ramp_time,
                                  schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
     turned = 0.0
     for t in (0.0, 0.05, 0.08, 0.15, 0.3, 0.4, 0.7):

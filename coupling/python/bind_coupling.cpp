@@ -190,22 +190,22 @@ void bind_coupling(py::module_& m) {
            "reach: the kernel support 2h [m] (add_radius_to_reach: plus the largest sphere radius, finite-volume "
            "spheres); fixed / release_time [s]: the solids are held (no masses handed to the coupling)")
       .def("add_turning_wall",
-           [](CoupledStepper& st, std::size_t index, const WallPrimitive& wall, const Eigen::Vector3d& point,
+           [](CoupledStepper& st, std::size_t index, const WallPrimitive& wall, const Eigen::Vector3d& arm,
               const Eigen::Matrix3d& axes, const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, double omega,
               double ramp_time, double start_time, std::optional<double> stop_time, double initial_angle,
               double angle0) {
              TurningWall w;
              w.index = index, w.wall = wall, w.pivot = pivot, w.axis = axis, w.angle0 = angle0;
-             w.wall.point = point, w.wall.axes = axes;
+             w.arm = arm, w.wall.point = pivot + arm, w.wall.axes = axes;
              w.schedule = TurnSchedule{omega, ramp_time, start_time,
                                        stop_time.value_or(std::numeric_limits<double>::infinity()), initial_angle};
              st.add_turning_wall(w);
            },
-           py::arg("index"), py::arg("wall"), py::arg("point"), py::arg("axes"), py::arg("pivot"), py::arg("axis"),
+           py::arg("index"), py::arg("wall"), py::arg("arm"), py::arg("axes"), py::arg("pivot"), py::arg("axis"),
            py::arg("omega"), py::arg("ramp_time"),
            py::arg("start_time"), py::arg("stop_time"), py::arg("initial_angle"), py::arg("angle0"),
-           "a wall (engine index; its primitive, whose pose at the schedule's angle angle0 [rad] is point [m] and "
-           "axes (columns)) turning about the unit axis "
+           "a wall (engine index; its primitive, whose pose at the schedule's angle angle0 [rad] is its centre "
+           "pivot + arm [m] and axes (columns)) turning about the unit axis "
            "through pivot [m] on the schedule omega [rad/s], ramp_time, start_time, stop_time (None: never) [s], "
            "initial_angle [rad] (sphdem.scene.rotation_schedule.BladeSchedule)")
       .def_property_readonly("turning_walls", &CoupledStepper::turning_walls)

@@ -50,7 +50,7 @@ void CoupledStepper::place_walls(double t) {
   for (const TurningWall& w : walls_) {
     const Eigen::Matrix3d turn = rotation(w.axis, w.schedule.angle(t) - w.angle0);
     WallPrimitive placed = w.wall;
-    placed.point = w.pivot + turn * (w.wall.point - w.pivot);
+    placed.point = w.pivot + turn * w.arm;
     placed.axes = turn * w.wall.axes;
     placed.rotation_centre = w.pivot;
     placed.angular_velocity = w.axis * w.schedule.angular_velocity(t);

@@ -41,10 +41,11 @@ struct TurnSchedule {
 };
 
 // A wall that turns rigidly about `axis` through `pivot` on a schedule: at the schedule's angle `angle0`
-// it is `wall` (the pose it was built with).
+// its centre is pivot + arm and its axes are wall.axes.
 struct TurningWall {
   std::size_t index = 0;  // the wall's index in the Simulation
   WallPrimitive wall;
+  Eigen::Vector3d arm{0, 0, 0};    // its centre less the pivot at angle0 [m] (as the Python driver keeps it)
   Eigen::Vector3d pivot{0, 0, 0};  // [m]
   Eigen::Vector3d axis{0, 0, 1};   // unit
   TurnSchedule schedule;

@@ -156,8 +156,8 @@ class CoupledLiquid:
             self.sim, self.coupling, courant_ratio=self.courant_ratio, reach=self.reach,
             add_radius_to_reach=self.coupling_values.get("sphere_model") == "finite_volume",
             periodic=self.periodic, fixed=bool(solids["fixed"]), release_time=float(solids["release_time"]))
-        for index, w, point, axes, pivot, axis, schedule, angle0 in (e for group in walls for e in group):
-            stepper.add_turning_wall(index, w, point, axes, pivot, axis, schedule.omega, schedule.ramp_time,
+        for index, w, arm, axes, pivot, axis, schedule, angle0 in (e for group in walls for e in group):
+            stepper.add_turning_wall(index, w, arm, axes, pivot, axis, schedule.omega, schedule.ramp_time,
                                      schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
         self.stepper = stepper
 

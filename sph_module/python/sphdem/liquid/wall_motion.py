@@ -74,12 +74,13 @@ class RotatingWalls:
             place_wall(sim, index, w)
 
     def turning_walls(self, sim) -> list | None:
-        """(index, primitive at angle0, pivot, axis, schedule, angle0) per wall, for the C++ per-step path
+        """(index, primitive, arm (its centre less the pivot at angle0), axes at angle0, pivot, axis,
+        schedule, angle0) per wall, for the C++ per-step path
         (sphdem._core.CoupledStepper.add_turning_wall); None when a wall carries dummy particles (they move
         with it here, in Python: sphdem.liquid.wall_dummies)."""
         if any(has_dummies(sim, index) for index, *_ in self.walls):
             return None
-        return [(index, w, arm0 + pivot, axes0, pivot, axis, schedule, angle0)
+        return [(index, w, arm0, axes0, pivot, axis, schedule, angle0)
                 for index, w, arm0, axes0, pivot, axis, schedule, angle0, _ in self.walls]
 
     def advance(self, sim, end_time: float, max_steps: int) -> None:
