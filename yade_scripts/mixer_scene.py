@@ -71,9 +71,10 @@ def engine_seconds():
 overlap_every = max(1, int(round(0.05 / O.dt)))
 # Only the solids within reach of the liquid are exchanged (coupling.reach_update_steps, the mixer's
 # default): the fluid side writes where its liquid is (sphdem/coupling/reach.py) and the list follows it
-# every reach_steps steps. A /mixer frame holds every solid, so the steps around each frame time
-# exchange them all: the fluid records a frame from the exchange that ends at the first time >= the
-# frame's, which lies in that window whatever the two sides' rounding of the time.
+# every reach_steps steps. A /mixer frame holds every solid, so the steps around each frame time and the
+# last steps (the final state's frame) exchange them all: the fluid records a frame from the exchange
+# that ends at the first time >= the frame's, which lies in that window whatever the two sides'
+# rounding of the time.
 reach_steps = scene["coupling"]["reach_update_steps"]
 if reach_steps:
     from sphdem.coupling.reach import spheres_in_reach
@@ -93,7 +94,7 @@ while O.iter < steps:
         while t_end > next_frame + frame_window:
             next_frame += m["record_interval"]
         wanted = exchanged
-        if t_end >= next_frame - frame_window:
+        if t_end >= next_frame - frame_window or O.iter >= steps - 4:  # a frame, or the final state's
             wanted = ids
         elif reach_file and O.iter % reach_steps == 0 or len(exchanged) == len(ids):
             mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids])) if reach_file else None
