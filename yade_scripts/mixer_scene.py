@@ -82,6 +82,7 @@ if reach_steps:
     reach_file = out + ".reach.npz" if out else None
     ids_array = np.array(ids)
     exchanged = list(ids)
+    refresh = True  # the list is to follow the liquid's reach at the next chance (the start, after a frame)
     frame_window = 3 * O.dt
     next_frame = 0.0
     while next_frame + frame_window < O.time + O.dt:  # frames before this (re)start's first step are written
@@ -95,11 +96,11 @@ while O.iter < steps:
             next_frame += m["record_interval"]
         wanted = exchanged
         if t_end >= next_frame - frame_window or O.iter >= steps - 4:  # a frame, or the final state's
-            wanted = ids
-        elif reach_file and O.iter % reach_steps == 0 or len(exchanged) == len(ids):
-            mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids])) if reach_file else None
+            wanted, refresh = ids, True
+        elif (refresh or O.iter % reach_steps == 0) and reach_file and os.path.exists(reach_file):
+            mask = spheres_in_reach(reach_file, np.array([O.bodies[i].state.pos for i in ids]))
             if mask is not None:
-                wanted = ids_array[mask].tolist()
+                wanted, refresh = ids_array[mask].tolist(), False
         if wanted is not exchanged and wanted != exchanged:
             attach.set_bodies(wanted)
             exchanged = wanted

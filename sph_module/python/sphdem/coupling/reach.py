@@ -27,19 +27,23 @@ def write_occupancy(path: Path, liquid_positions: np.ndarray, width: float) -> N
 
 
 def spheres_in_reach(path: Path, centres: np.ndarray) -> np.ndarray | None:
-    """Boolean mask over `centres`, or None when no occupancy has been written yet."""
+    """Boolean mask over `centres`, or None when no occupancy has been written yet: a centre whose cell is
+    an occupied cell or one of its 26 neighbours."""
     if not Path(path).exists():
         return None
     with np.load(path) as data:
         cells, width = data["cells"], float(data["width"])
-    if len(cells) == 0:
+    if len(cells) == 0 or len(centres) == 0:
         return np.zeros(len(centres), bool)
-    occupied = set(map(tuple, cells.tolist()))
+    # The occupied cells grown by one in every direction, as integer keys, then one sorted lookup per
+    # centre (vectorised: the YADE side runs this every few steps over every solid).
+    shifts = np.array([(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
+    grown = (cells[:, None, :] + shifts[None, :, :]).reshape(-1, 3)
     own = np.floor(centres / width).astype(np.int64)
-    mask = np.zeros(len(centres), bool)
-    for dz in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                shifted = own + np.array([dx, dy, dz])
-                mask |= np.fromiter((tuple(c) in occupied for c in shifted.tolist()), bool, len(centres))
-    return mask
+    lo = np.minimum(grown.min(axis=0), own.min(axis=0))
+    span = np.maximum(grown.max(axis=0), own.max(axis=0)) - lo + 1
+
+    def keys(c: np.ndarray) -> np.ndarray:
+        c = c - lo
+        return (c[:, 0] * span[1] + c[:, 1]) * span[2] + c[:, 2]
+    return np.isin(keys(own), np.unique(keys(grown)))
