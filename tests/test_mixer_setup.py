@@ -194,3 +194,30 @@ def test_a_study_runs_a_named_subset_of_its_cases():
     with pytest.raises(scene_mod.SceneError, match="nu_0.2_seed2 needs its original"):
         select_cases(cases, ["nu_0.2_seed2"])
     assert len(select_cases(cases, ["nu_0.2", "nu_0.2_seed2"])) == 2
+
+
+def test_a_solid_in_a_corner_of_the_dem_vessel_passes_the_start_check(tmp_path):
+    # YADE's and LIGGGHTS' vessel is a polygon circumscribed about the liquid's cylinder: a settled solid
+    # in one of its corners stands up to R (1/cos(pi/64) - 1) = 0.24 mm past the cylinder (measured: the
+    # default fill put one 0.23 mm past it, 1.15 % of d, which the 1 % start check refused). The check
+    # allows the corner, and no more.
+    from sphdem.scene.solids_check import check_solids
+    r_vessel, d = 0.2, 0.02
+    geo = MixerGeometry.from_scene(scene_mod.load(MIXER / "scene.json")["mixer"])
+    corner = geo.vessel_polygon(64)[0] - np.asarray(geo.axis_center[:2])
+    direction = corner / np.linalg.norm(corner)
+    excess = r_vessel * (1 / math.cos(math.pi / 64) - 1)
+    z = geo.floor_z + 0.1
+
+    def scene_with(rho_centre):
+        centres = np.array([[*(np.asarray(geo.axis_center[:2]) + rho_centre * direction), z],
+                            [geo.axis_center[0], geo.axis_center[1], z]])
+        packing = tmp_path / f"bed_{rho_centre:.6f}.npz"
+        np.savez(packing, centres=centres, radii=np.full(2, 0.5 * d), species=np.array([0, 1]))
+        scene = scene_mod.load(MIXER / "scene.json", {"mixer.solid_count": 2, "mixer.packing_file": str(packing),
+                                                      "mixer.liquid_content": 0.9})  # some liquid for 2 solids
+        return scene, centres
+    touching_the_corner = r_vessel + excess - 0.5 * d  # in the corner, touching both facets' planes
+    check_solids(*scene_with(touching_the_corner), np.full(2, 0.5 * d))
+    with pytest.raises(scene_mod.SceneError, match=r"wall 'vessel'.*mm more for the DEM's polygonal vessel"):
+        check_solids(*scene_with(touching_the_corner + 0.02 * d), np.full(2, 0.5 * d))

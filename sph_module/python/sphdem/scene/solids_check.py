@@ -24,6 +24,21 @@ def start_overlap_limit(scene: dict) -> float:
     return max(START_OVERLAP_LIMIT, float(designed)) if designed else START_OVERLAP_LIMIT
 
 
+def _polygon_allowance(scene: dict) -> np.ndarray:
+    """How far [m] a solid may lie past each wall besides the start-overlap limit: a mixer's DEM vessel is
+    a polygon circumscribed about the liquid's cylinder (sphdem.scene.mixer_geometry.vessel_polygon), so a
+    solid resting in one of its corners stands up to R (1/cos(pi/n) - 1) past the cylinder (0.24 mm for
+    the default 64 facets: 1.2 % of a 20 mm solid), and the fill puts some there."""
+    allowance = np.zeros(len(scene["walls"]))
+    m = scene.get("mixer")
+    if m:
+        excess = 0.5 * float(m["vessel_diameter"]) * (1 / np.cos(np.pi / int(m["vessel_segments"])) - 1)
+        for k, w in enumerate(scene["walls"]):
+            if w.get("name") == "vessel" and "cylinder" in w:
+                allowance[k] = excess
+    return allowance
+
+
 def _labeller(scene: dict):
     """Names sphere k of solids.sphere_list's order by the scene key it came from."""
     sol = scene["solids"]
@@ -69,14 +84,17 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
         # contact puts it: the spheres touch its mid-surface.
         mid_surface = np.array([0.5 * w["mesh"]["thickness"] if "mesh" in w and w["mesh"]["liquid_side"] == "both"
                                 else 0.0 for w in scene["walls"]])
-        gap = signed_distances(centres, scene["walls"]) + mid_surface - radii[:, None] * (1 - 2 * limit)
+        gap = (signed_distances(centres, scene["walls"]) + mid_surface + _polygon_allowance(scene)
+               - radii[:, None] * (1 - 2 * limit))
         k, w = np.unravel_index(np.argmin(gap), gap.shape)
         if gap[k, w] < 0:
-            d = gap[k, w] + radii[k] * (1 - 2 * limit)  # from the wall (a sheet's mid-surface)
+            d = gap[k, w] + radii[k] * (1 - 2 * limit) - _polygon_allowance(scene)[w]  # from the wall (a sheet's mid-surface)
             name = scene["walls"][w].get("name", f"walls[{w}]")
             where = "behind" if d < 0 else "into"
             raise SceneError(f"{label(int(k))} (radius {radii[k]} m) reaches {where} wall '{name}': its centre is "
-                             f"{d:.4g} m from it; at most {limit:g} of its diameter may overlap a wall")
+                             f"{d:.4g} m from it; at most {limit:g} of its diameter may overlap a wall"
+                             + (f" (and {1e3 * _polygon_allowance(scene)[w]:.3g} mm more for the DEM's polygonal vessel)"
+                                if _polygon_allowance(scene)[w] > 0 else ""))
     tree = cKDTree(centres)
     pairs = tree.query_pairs(2 * float(radii.max()), output_type="ndarray")
     if len(pairs):
