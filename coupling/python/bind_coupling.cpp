@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/eigen.h>
 
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -173,6 +174,22 @@ void bind_coupling(py::module_& m) {
                              [](const SphDemCoupling& c) { return copy_rows(c.sphere_relaxation(), 1); },
                              "relaxation factor (1 - exp(-x))/x of each sphere's drag, x = K dt / M (1 without "
                              "masses or DEM step), (n,) copy");
+
+  m.def(
+      "rows_near_liquid",
+      [](Simulation& sim, DoubleArray rows, double reach) {
+        if (rows.ndim() != 2 || rows.shape(1) < 3) throw ParameterError("array 'rows' must be (n, >= 3): x y z first");
+        std::vector<std::size_t> inside;
+        rows_near_liquid(sim.particles(), rows.data(), std::size_t(rows.shape(0)), std::size_t(rows.shape(1)), reach,
+                         inside);
+        py::array_t<std::int64_t> out(py::ssize_t(inside.size()));
+        std::copy(inside.begin(), inside.end(), out.mutable_data());
+        return out;
+      },
+      py::arg("simulation"), py::arg("rows"), py::arg("reach"),
+      "indices of the rows (n, >= 3; x y z [m] first) within `reach` [m] of the bounding box of the simulation's "
+      "liquid (kind 0) on every axis; none without liquid (the coupled loop's Python path; CoupledStepper does "
+      "the same)");
 
   py::class_<CoupledStepper>(m, "CoupledStepper",
                              "one coupled DEM step of the liquid in C++ (sub-steps, turning walls, spheres in "

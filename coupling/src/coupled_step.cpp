@@ -23,6 +23,28 @@ Eigen::Matrix3d rotation(const Eigen::Vector3d& a, double angle) {
 
 }  // namespace
 
+void rows_near_liquid(const ParticleArrays& p, const double* rows, std::size_t n, std::size_t stride, double reach,
+                      std::vector<std::size_t>& out) {
+  out.clear();
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  bool any = false;
+  for (std::size_t i = 0; i < p.count; ++i) {
+    if (p.kind[i] != 0) continue;
+    any = true;
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], p.position[3 * i + c]);
+      hi[c] = std::max(hi[c], p.position[3 * i + c]);
+    }
+  }
+  if (!any) return;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double* x = rows + k * stride;
+    if (x[0] >= lo[0] - reach && x[0] <= hi[0] + reach && x[1] >= lo[1] - reach && x[1] <= hi[1] + reach &&
+        x[2] >= lo[2] - reach && x[2] <= hi[2] + reach)
+      out.push_back(k);
+  }
+}
+
 double TurnSchedule::angular_velocity(double t) const {
   if (t >= stop_time) return 0.0;
   const double s = t - start_time;
@@ -66,35 +88,17 @@ void CoupledStepper::begin_substep(double tau) {
 }
 
 void CoupledStepper::set_spheres(const double* bodies, const double* other, const double* mass, std::size_t n) {
-  selected_.clear();
   if (options_.periodic) {
-    for (std::size_t k = 0; k < n; ++k) selected_.push_back(k);
+    selected_.resize(n);
+    for (std::size_t k = 0; k < n; ++k) selected_[k] = k;
   } else {
-    const ParticleArrays& p = sim_.particles();
-    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-    bool any = false;
-    for (std::size_t i = 0; i < p.count; ++i) {
-      if (p.kind[i] != 0) continue;
-      any = true;
-      for (int c = 0; c < 3; ++c) {
-        lo[c] = std::min(lo[c], p.position[3 * i + c]);
-        hi[c] = std::max(hi[c], p.position[3 * i + c]);
-      }
-    }
     double reach = options_.reach;
     if (options_.add_radius_to_reach && n > 0) {
       double largest = bodies[6];
       for (std::size_t k = 1; k < n; ++k) largest = std::max(largest, bodies[k * kRow + 6]);
       reach += largest;
     }
-    if (any) {
-      for (std::size_t k = 0; k < n; ++k) {
-        const double* x = bodies + k * kRow;
-        if (x[0] >= lo[0] - reach && x[0] <= hi[0] + reach && x[1] >= lo[1] - reach && x[1] <= hi[1] + reach &&
-            x[2] >= lo[2] - reach && x[2] <= hi[2] + reach)
-          selected_.push_back(k);
-      }
-    }
+    rows_near_liquid(sim_.particles(), bodies, n, kRow, reach, selected_);
   }
   const std::size_t m = selected_.size();
   position_.resize(3 * m), velocity_.resize(3 * m), radius_.resize(m);

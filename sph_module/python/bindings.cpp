@@ -1,8 +1,5 @@
 // Thin pybind11 binding: configuration structs, the Simulation, and zero-copy numpy views of the
 // particle arrays. No physics here.
-#include <algorithm>
-#include <cstdint>
-
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -56,39 +53,6 @@ PYBIND11_MODULE(_core, m) {
         "Cubic spline W(r, h) of eq 2 [1/m^3]");
   m.def("kernel_derivative", [](double r, double h) { return CubicSplineKernel(h).derivative(r); },
         py::arg("r"), py::arg("h"), "dW/dr [1/m^4]");
-
-  // Called by the coupled loop every liquid sub-step; in numpy it cost ~100 us per call at 2,430 solids.
-  m.def(
-      "rows_near_liquid",
-      [](py::object sim_obj, py::array_t<double, py::array::c_style | py::array::forcecast> rows, double reach) {
-        const auto& p = sim_obj.cast<Simulation&>().particles();
-        if (rows.ndim() != 2 || rows.shape(1) < 3) throw ParameterError("rows must be (n, >= 3): x y z first");
-        double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-        bool any = false;
-        for (std::size_t i = 0; i < p.count; ++i) {
-          if (p.kind[i] != 0) continue;  // liquid only
-          any = true;
-          for (int c = 0; c < 3; ++c) {
-            lo[c] = std::min(lo[c], p.position[3 * i + c]);
-            hi[c] = std::max(hi[c], p.position[3 * i + c]);
-          }
-        }
-        std::vector<std::int64_t> inside;
-        if (any) {
-          const auto n = std::size_t(rows.shape(0)), stride = std::size_t(rows.shape(1));
-          const double* r = rows.data();
-          for (std::size_t k = 0; k < n; ++k) {
-            const double* x = r + k * stride;
-            if (x[0] >= lo[0] - reach && x[0] <= hi[0] + reach && x[1] >= lo[1] - reach && x[1] <= hi[1] + reach &&
-                x[2] >= lo[2] - reach && x[2] <= hi[2] + reach)
-              inside.push_back(std::int64_t(k));
-          }
-        }
-        return py::array_t<std::int64_t>(py::ssize_t(inside.size()), inside.data());
-      },
-      py::arg("simulation"), py::arg("rows"), py::arg("reach"),
-      "indices of the rows (n, >= 3; x y z [m] first) whose point lies within `reach` [m] of the bounding box "
-      "of the simulation's liquid (kind 0) on every axis; none when it has no liquid");
 
   py::class_<FluidModel> fluid_model(m, "FluidModel");
   fluid_model.def(py::init<>())

@@ -52,6 +52,12 @@ struct TurningWall {
   double angle0 = 0.0;  // [rad]
 };
 
+// The rows (n of them, `stride` doubles each, x y z first [m]) whose point lies within `reach` [m] of
+// the bounding box of the liquid (kind 0) on every axis, as indices into `out`; none without liquid. A
+// sphere farther out has no liquid particle within its reach, so it exerts and feels nothing.
+void rows_near_liquid(const ParticleArrays& particles, const double* rows, std::size_t n, std::size_t stride,
+                      double reach, std::vector<std::size_t>& out);
+
 struct CoupledStepOptions {
   double courant_ratio = 1.0;  // sub-steps at this share of the liquid's stable limit
   double reach = 0.0;          // the kernel support 2h [m]; a finite-volume sphere adds its radius
