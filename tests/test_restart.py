@@ -37,14 +37,17 @@ def test_restart_continues_bit_for_bit(tmp_path, sets):
     assert resumed["status"] == "completed" and resumed["steps"] == whole["steps"]
     # Bit for bit with one thread. With more, the pair loops' dynamic scheduling changes the summation
     # order from run to run: two uninterrupted 2-thread runs differ by ~1e-15 m and ~1e-12 m/s after
-    # 0.12 s (measured), and a restart stays within that round-off, so the bounds are 1e-12 m, 1e-9 m/s.
+    # 0.12 s (measured), with particle shifting, which feeds the round-off back into the positions, by
+    # 1.5e-13 to 1.1e-12 m (8 pairs, 2026-12-21; a CI run's restart gave 1.19e-12 m). A restart stays
+    # within that round-off, so the bounds are 1e-11 m, 1e-9 m/s: a restart that lost or repeated any
+    # state would be off by far more than 1e-9 of the spacing (2e-11 m).
     a, b = read_snapshots(tmp_path / "whole.h5"), read_snapshots(cut)
     assert len(a) == len(b)
     exact = os.environ.get("OMP_NUM_THREADS") == "1"
     for sa, sb in zip(a, b):
         assert sa["time"] == pytest.approx(sb["time"], rel=0 if exact else 1e-12)
         order_a, order_b = np.argsort(sa["id"]), np.argsort(sb["id"])
-        for name, bound in (("position", 1e-12), ("velocity", 1e-9), ("density", 1e-9)):
+        for name, bound in (("position", 1e-11), ("velocity", 1e-9), ("density", 1e-9)):
             diff = np.abs(sa[name][order_a] - sb[name][order_b]).max()
             assert diff <= (0.0 if exact else bound), (name, sa["time"], diff)
     sa, sb = read_series(tmp_path / "whole.h5"), read_series(cut)
