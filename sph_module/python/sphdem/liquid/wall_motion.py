@@ -53,7 +53,7 @@ class RotatingWalls:
         pivot = np.array(pivot, float)
         primitive.rotation_centre = pivot  # fixed: set once, not every step
         axis = np.array(axis, float)
-        shared = (id(schedule), tuple(axis), float(pivot @ axis), float(angle0))  # walls with one turn
+        shared = (id(schedule), tuple(axis), float(angle0))  # walls with one rotation and angular velocity
         self.walls.append((index, primitive, np.array(primitive.point, float) - pivot,
                            np.array(primitive.axes, float), pivot, axis, schedule, float(angle0), shared))
 

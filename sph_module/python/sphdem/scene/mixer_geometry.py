@@ -95,6 +95,10 @@ class MixerGeometry:
             best = np.minimum(best, outside + np.minimum(q.max(axis=1), 0.0))
         return best
 
+    def vessel_corner_excess(self, segments: int) -> float:
+        """How far [m] the corners of the DEM's polygonal vessel (vessel_polygon) stand outside the circle."""
+        return self.vessel_radius / math.cos(math.pi / segments) - self.vessel_radius
+
     def vessel_polygon(self, segments: int) -> np.ndarray:
         """(segments, 2) xy vertices of the DEM's polygonal vessel wall [m]: circumscribed about the
         circle, so its faces touch the liquid's exact cylinder and its corners stand at most

@@ -32,7 +32,8 @@ def _polygon_allowance(scene: dict) -> np.ndarray:
     allowance = np.zeros(len(scene["walls"]))
     m = scene.get("mixer")
     if m:
-        excess = 0.5 * float(m["vessel_diameter"]) * (1 / np.cos(np.pi / int(m["vessel_segments"])) - 1)
+        from sphdem.scene.mixer_geometry import MixerGeometry
+        excess = MixerGeometry.from_scene(m).vessel_corner_excess(int(m["vessel_segments"]))
         for k, w in enumerate(scene["walls"]):
             if w.get("name") == "vessel" and "cylinder" in w:
                 allowance[k] = excess
@@ -84,17 +85,17 @@ def check_solids(scene: dict, centres: np.ndarray, radii: np.ndarray) -> None:
         # contact puts it: the spheres touch its mid-surface.
         mid_surface = np.array([0.5 * w["mesh"]["thickness"] if "mesh" in w and w["mesh"]["liquid_side"] == "both"
                                 else 0.0 for w in scene["walls"]])
-        gap = (signed_distances(centres, scene["walls"]) + mid_surface + _polygon_allowance(scene)
-               - radii[:, None] * (1 - 2 * limit))
+        allowance = _polygon_allowance(scene)
+        gap = signed_distances(centres, scene["walls"]) + mid_surface + allowance - radii[:, None] * (1 - 2 * limit)
         k, w = np.unravel_index(np.argmin(gap), gap.shape)
         if gap[k, w] < 0:
-            d = gap[k, w] + radii[k] * (1 - 2 * limit) - _polygon_allowance(scene)[w]  # from the wall (a sheet's mid-surface)
+            d = gap[k, w] + radii[k] * (1 - 2 * limit) - allowance[w]  # from the wall (a sheet's mid-surface)
             name = scene["walls"][w].get("name", f"walls[{w}]")
             where = "behind" if d < 0 else "into"
             raise SceneError(f"{label(int(k))} (radius {radii[k]} m) reaches {where} wall '{name}': its centre is "
                              f"{d:.4g} m from it; at most {limit:g} of its diameter may overlap a wall"
-                             + (f" (and {1e3 * _polygon_allowance(scene)[w]:.3g} mm more for the DEM's polygonal vessel)"
-                                if _polygon_allowance(scene)[w] > 0 else ""))
+                             + (f" (and {1e3 * allowance[w]:.3g} mm more for the DEM's polygonal vessel)"
+                                if allowance[w] > 0 else ""))
     tree = cKDTree(centres)
     pairs = tree.query_pairs(2 * float(radii.max()), output_type="ndarray")
     if len(pairs):
