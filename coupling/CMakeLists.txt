@@ -1,6 +1,7 @@
 # SPH-DEM coupling physics (no DEM-code specifics): a static library on top of the SPH core, its
 # Python binding compiled into the core's `_core` module, and C++ unit tests.
-add_library(sphdem_coupling STATIC src/sph_dem_coupling.cpp src/sphere_volume_kernel.cpp src/coupled_step.cpp)
+add_library(sphdem_coupling STATIC src/sph_dem_coupling.cpp src/sphere_volume_kernel.cpp src/coupled_step.cpp
+            src/coupled_step_loop.cpp)
 target_include_directories(sphdem_coupling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sphdem_coupling PUBLIC sphdem_core)
 target_compile_options(sphdem_coupling PRIVATE -O3)

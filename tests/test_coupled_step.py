@@ -1,6 +1,7 @@
 """The coupled liquid's C++ per-step path (sphdem._core.CoupledStepper, issue 13 item 1) is its Python
 path: the same sub-steps, turning walls, spheres within reach and averaged forces, so a run gives the same
-numbers either way (SPHDEM_PYTHON_STEP=1 keeps every step in Python)."""
+numbers either way (SPHDEM_PYTHON_STEP=1 keeps every step in Python; the C++ path's runs take most steps
+in the fix's step loop, without entering Python)."""
 import json
 import math
 
@@ -90,6 +91,9 @@ def test_the_cpp_step_gives_the_python_steps_numbers(paired_runs, case):
         assert tb["cpp_steps"] == 0
         due = a["series/time"].shape[0] + a["mixer/time"].shape[0] + len(a["snapshots"])
         assert ta["coupled_steps"] - due <= ta["cpp_steps"] < ta["coupled_steps"], (ta, due)
+        # Of them, the fix took all but those next to a visit of Python (the one after each record, and
+        # those before an overlap sample) through the step loop, without entering Python.
+        assert tb["loop_steps"] == 0 and ta["cpp_steps"] - 2 * due <= ta["loop_steps"] < ta["cpp_steps"], (ta, due)
         assert ta["liquid_steps"] == tb["liquid_steps"] and ta["coupled_steps"] == tb["coupled_steps"]
         if case == "explicit":  # the sub-step loop ran (the explicit drag bound)
             assert ta["liquid_steps"] > 1.5 * ta["coupled_steps"], ta
@@ -103,3 +107,70 @@ def test_the_cpp_step_gives_the_python_steps_numbers(paired_runs, case):
         fa, fb = a["coupled/total_force_on_spheres"][()], b["coupled/total_force_on_spheres"][()]
         assert np.max(np.abs(fa)) > 1.0  # [N]: the liquid bears on the bed (3.8 N on top of it, 1.3 kN in it)
         assert np.max(np.abs(fa - fb)) <= 1e-12 * np.max(np.abs(fb))
+
+
+def test_the_step_loop_takes_the_steppers_steps_until_python_is_due(tmp_path):
+    # Two copies of the paddle scene with three spheres in its liquid: one stepped by the stepper, as
+    # CoupledLiquid._fast_step does, one by the step loop through the entry the LIGGGHTS fix calls. Same
+    # forces bit for bit; the loop hands a step back (0) once Python is due and fails with the message (-1).
+    from sphdem import scene as scene_mod
+    from sphdem.coupling.drivers import SceneWallMotion
+    from sphdem.coupling.setup import make_coupling
+    from sphdem.liquid.build import make_simulation
+    scene = scene_mod.load(REPO / "studies" / "rotating_paddle" / "scene.json")
+    steppers, sims = [], []
+    for _ in range(2):
+        sim, _ = make_simulation(scene)
+        coupling, _ = make_coupling(scene, sim)
+        st = _core.CoupledStepper(sim, coupling, courant_ratio=0.9, reach=0.05, add_radius_to_reach=False,
+                                  periodic=False, fixed=False, release_time=0.0)
+        for index, w, arm, axes, pivot, axis, schedule, angle0 in SceneWallMotion(scene).turning_walls(sim):
+            st.add_turning_wall(index, w, arm, axes, pivot, axis, schedule.omega, schedule.ramp_time,
+                                schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
+        steppers.append(st)
+        sims.append(sim)
+    x = np.asarray(sims[0].position)[np.asarray(sims[0].kind) == 0]
+    rng = np.random.default_rng(3)
+    bodies = np.zeros((3, 7))
+    bodies[:, 0:3] = x[rng.choice(len(x), 3, replace=False)]
+    bodies[:, 3:6] = rng.normal(0, 0.05, (3, 3))
+    bodies[:, 6] = 0.004
+    mass = np.full(3, 2500 * 4 / 3 * math.pi * 0.004 ** 3)
+    other = np.tile([0.0, 0.0, -9.81], (3, 1)) * mass[:, None]
+    dem_dt = 1e-4
+    loop = _core.CoupledStepLoop(steppers[1])
+    assert loop.step(np.hstack([bodies, other]), dem_dt)[0] == 0  # not armed
+    loop.arm(bodies, other, mass, python_at=10 * dem_dt * (1 - 1e-12), diagnostic_at=math.inf, progress_in_s=60.0,
+             logged_substeps=0, logged_bound="")
+    assert loop.step(np.hstack([bodies, other])[:2], dem_dt)[0] == 0  # a changed sphere count: Python's
+    start = bodies.copy()
+    taken = 0
+    for k in range(12):
+        end = start.copy()
+        end[:, 0:3] += dem_dt * end[:, 3:6]
+        code, loop_forces = loop.step(np.hstack([end, other]), dem_dt)
+        if code == 0:
+            break
+        assert code == 1
+        forces, _ = steppers[0].step(start, other, end, other, mass, dem_dt)
+        assert np.array_equal(forces, loop_forces)
+        assert np.max(np.abs(forces)) > 0
+        start, taken = end, taken + 1
+    assert taken == 10 and loop.steps == 10  # the step from t = 10 dt is Python's
+    assert np.array_equal(loop.bodies, start) and np.array_equal(loop.forces, forces)
+    # The sub-step lines CoupledLiquid writes: the first step's, then one each time the bound changed.
+    events = loop.log_events
+    assert events and events[0][0] == pytest.approx(dem_dt) and all(e[1] >= 1 and e[3] == dem_dt for e in events)
+    assert all(a[4] != b[4] for a, b in zip(events, events[1:]))
+    loop.mark_read()
+    assert loop.steps == 0 and not loop.armed
+    # A step that would end at a diagnostic's time goes to Python; so does one past the progress deadline.
+    t = sims[1].time
+    loop.arm(start, other, mass, math.inf, t + 0.5 * dem_dt, 60.0, 1, "")
+    assert loop.step(np.hstack([start, other]), dem_dt)[0] == 0
+    loop.arm(start, other, mass, math.inf, math.inf, 0.0, 1, "")
+    assert loop.step(np.hstack([start, other]), dem_dt)[0] == 0
+    # A failing step: -1, the loop disarmed, the message kept for Python to raise.
+    loop.arm(start, other, mass, math.inf, math.inf, 60.0, 1, "")
+    code, _ = loop.step(np.hstack([start, other]), -dem_dt)
+    assert code == -1 and not loop.armed and "dem_dt must be > 0" in loop.error and not loop.error_is_instability

@@ -13,6 +13,8 @@ pybind11_add_module(_liggghts bind_liggghts.cpp fix_sphdem_coupling.cpp style_re
                      mesh_walls.cpp)
 # LIGGGHTS' headers are not -Wall clean; they are system headers to us.
 target_include_directories(_liggghts SYSTEM PRIVATE ${LIGGGHTS_INCLUDE_DIR})
+# Only the plain C step entry (step_entry.h): the adapter links no sphdem code.
+target_include_directories(_liggghts PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include)
 target_link_libraries(_liggghts PRIVATE ${LIGGGHTS_LIBRARY} MPI::MPI_CXX Eigen3::Eigen)
 set_target_properties(_liggghts PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/sph_module/python/sphdem/liggghts)

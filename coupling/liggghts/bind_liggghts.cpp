@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <memory>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "fix_sphdem_coupling.hpp"
 #include "input.h"
 #include "lammps.h"
+#include "sphdem/coupling/step_entry.h"
 #include "style_registry.hpp"
 #include "update.h"
 
@@ -92,6 +94,26 @@ class Instance {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
+// The C entry a liquid publishes as `step_entry` (a capsule, or None while Python must take every step);
+// read again after each Python visit, and kept alive by holding the capsule.
+struct StepEntry {
+  py::object capsule = py::none();
+  const sphdem_step_entry* entry = nullptr;
+  void refresh(const py::object& liquid) {
+    py::object now = py::getattr(liquid, "step_entry", py::none());
+    if (now.is(capsule)) return;
+    capsule = now;
+    entry = nullptr;
+    if (now.is_none()) return;
+    auto* e = static_cast<const sphdem_step_entry*>(PyCapsule_GetPointer(now.ptr(), SPHDEM_STEP_ENTRY_CAPSULE));
+    if (!e) throw py::error_already_set();
+    if (e->version != SPHDEM_STEP_ENTRY_VERSION)
+      throw std::runtime_error("the liquid's step entry has version " + std::to_string(e->version) + ", this "
+                               "module knows " + std::to_string(SPHDEM_STEP_ENTRY_VERSION) + ": rebuild both");
+    entry = e;
+  }
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_liggghts, m) {
@@ -121,8 +143,19 @@ PYBIND11_MODULE(_liggghts, m) {
             lg::Liquid out;
             out.wants_meshes = py::hasattr(liquid, "wants_dem_meshes") && liquid.attr("wants_dem_meshes").cast<bool>();
             py::object exchange = liquid.attr("exchange");
-            out.exchange = [exchange](const double* bodies, int n, bool advance, double dt, const double* poses,
-                                      int n_meshes, double* forces) {
+            auto entry = std::make_shared<StepEntry>();
+            out.exchange = [liquid, exchange, entry](const double* bodies, int n, bool advance, double dt,
+                                                     const double* poses, int n_meshes, double* forces) {
+              // Between two Python visits the liquid takes the step in C++, through the entry it published
+              // at the last visit (step_entry.h); 0: Python is due, -1: the liquid raises the loop's error.
+              if (advance && entry->entry) {
+                const int taken = entry->entry->step(entry->entry->context, bodies, n, 10, dt, forces);
+                if (taken == 1) return;
+                if (taken < 0) {
+                  liquid.attr("raise_step_loop_error")();
+                  throw std::runtime_error("the liquid's step loop failed and raised nothing");
+                }
+              }
               // Copies (no base object): the fix reuses its buffers, and the liquid keeps the arrays.
               py::array_t<double> spheres({py::ssize_t(n), py::ssize_t(10)}, bodies);
               py::array_t<double> mesh_poses({py::ssize_t(n_meshes), py::ssize_t(lg::kMeshPose)}, poses);
@@ -130,6 +163,7 @@ PYBIND11_MODULE(_liggghts, m) {
               if (result.ndim() != 2 || result.shape(0) != n || result.shape(1) != 3)
                 throw std::runtime_error("the liquid's exchange must return an (n, 3) array of forces [N]");
               std::copy_n(result.data(), std::size_t(n) * 3, forces);
+              entry->refresh(liquid);
             };
             if (out.wants_meshes) {
               py::object receive = liquid.attr("receive_dem_meshes");

@@ -178,9 +178,14 @@ void FixSphdemCoupling::exchange(bool advance) {
       std::iota(order_.begin(), order_.end(), 0);
       std::sort(order_.begin(), order_.end(), [&](int a, int b) { return gathered_tags_[a] < gathered_tags_[b]; });
     }
+    // Element loops, not std::copy_n: a library memmove call per 80-byte row cost more than the copy
+    // (profiled: a tenth of a 19,440-solid coupled step went to memmove).
     bodies_.resize(std::size_t(n) * kBody);
-    for (int k = 0; k < n; ++k)
-      std::copy_n(&gathered_[order_[k] * kPacked + 1], kBody, &bodies_[std::size_t(k) * kBody]);
+    for (int k = 0; k < n; ++k) {
+      const double* from = &gathered_[std::size_t(order_[k]) * kPacked + 1];
+      double* to = &bodies_[std::size_t(k) * kBody];
+      for (int c = 0; c < kBody; ++c) to[c] = from[c];
+    }
     sorted_forces_.assign(std::size_t(n) * 3, 0.0);
     const auto t_call = std::chrono::steady_clock::now();
     try {
@@ -194,7 +199,7 @@ void FixSphdemCoupling::exchange(bool advance) {
     timing.spheres = n;
     gathered_forces_.resize(std::size_t(n) * 3);
     for (int k = 0; k < n; ++k)
-      std::copy_n(&sorted_forces_[std::size_t(k) * 3], 3, &gathered_forces_[std::size_t(order_[k]) * 3]);
+      for (int c = 0; c < 3; ++c) gathered_forces_[std::size_t(order_[k]) * 3 + c] = sorted_forces_[std::size_t(k) * 3 + c];
     force_counts_.resize(ranks_);
     force_displs_.resize(ranks_);
     for (int r = 0; r < ranks_; ++r) {

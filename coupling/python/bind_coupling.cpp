@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "sphdem/coupling/coupled_step.hpp"
+#include "sphdem/coupling/coupled_step_loop.hpp"
 #include "sphdem/coupling/darcy.hpp"
 #include "sphdem/coupling/sph_dem_coupling.hpp"
 #include "sphdem/coupling/sphere_volume_kernel.hpp"
@@ -260,6 +261,68 @@ void bind_coupling(py::module_& m) {
            "one DEM step of dem_dt [s]: the spheres (n, 7: x y z vx vy vz R) and the DEM's other forces on them "
            "(n, 3) [N] at its start and end, their masses (n,) [kg]; returns (forces (n, 3) [N] averaged over the "
            "sub-steps, {substeps, first_limit [s], bound, explicit_drag_limit [s], spheres_in_reach})");
+
+  py::class_<CoupledStepLoop>(m, "CoupledStepLoop",
+                              "the coupled DEM steps between two Python visits, taken by a DEM backend's adapter "
+                              "through a C entry (coupling/include/sphdem/coupling/coupled_step_loop.hpp)")
+      .def(py::init<CoupledStepper&>(), py::arg("stepper"), py::keep_alive<1, 2>())
+      .def("arm",
+           [](CoupledStepLoop& loop, DoubleArray start, DoubleArray start_other, DoubleArray mass, double python_at,
+              double diagnostic_at, double progress_in_s, int logged_substeps, const std::string& logged_bound) {
+             if (mass.ndim() != 1) throw ParameterError("array 'mass' must be 1-D (n,)");
+             const std::size_t n = std::size_t(mass.shape(0));
+             check_rows(start, n, CoupledStepLoop::kRow, "start");
+             check_rows(start_other, n, 3, "start_other");
+             loop.arm(start.data(), start_other.data(), mass.data(), n, python_at, diagnostic_at, progress_in_s,
+                      logged_substeps, logged_bound);
+           },
+           py::arg("start"), py::arg("start_other"), py::arg("mass"), py::arg("python_at"), py::arg("diagnostic_at"),
+           py::arg("progress_in_s"), py::arg("logged_substeps"), py::arg("logged_bound"),
+           "the next step's start: spheres (n, 7: x y z vx vy vz R), the DEM's other forces on them (n, 3) [N], masses "
+           "(n,) [kg]; Python is due from liquid time python_at [s], for a step ending at or after diagnostic_at [s], "
+           "or after progress_in_s [s] of wall time; logged_substeps / logged_bound: the log's last sub-step line")
+      .def("disarm", &CoupledStepLoop::disarm)
+      .def("mark_read", &CoupledStepLoop::mark_read, "disarms and clears the counts of the steps since arm()")
+      .def_property_readonly("armed", &CoupledStepLoop::armed)
+      .def("step",
+           [](CoupledStepLoop& loop, DoubleArray rows, double dem_dt) {
+             if (rows.ndim() != 2 || rows.shape(1) != CoupledStepLoop::kStride)
+               throw ParameterError("array 'rows' must be (n, 10): x y z vx vy vz R fx fy fz");
+             const std::size_t n = std::size_t(rows.shape(0));
+             py::array_t<double> forces({py::ssize_t(n), py::ssize_t(3)});
+             const int r = loop.step(rows.data(), n, CoupledStepLoop::kStride, dem_dt, forces.mutable_data());
+             return py::make_tuple(r, forces);
+           },
+           py::arg("rows"), py::arg("dem_dt"),
+           "what the adapter's C entry does (for tests): (1 taken / 0 Python is due / -1 failed, forces (n, 3) [N])")
+      .def_property_readonly("entry",
+                             [](const CoupledStepLoop& loop) {
+                               return py::capsule(const_cast<sphdem_step_entry*>(loop.entry()),
+                                                  SPHDEM_STEP_ENTRY_CAPSULE);
+                             },
+                             "the C entry (step_entry.h) in a capsule; valid while this object lives")
+      .def_property_readonly("bodies", [](const CoupledStepLoop& l) { return copy_rows(l.bodies(), CoupledStepLoop::kRow); },
+                             "the spheres at the last step's end (n, 7), copy")
+      .def_property_readonly("other_forces", [](const CoupledStepLoop& l) { return copy_rows(l.other_forces(), 3); },
+                             "the DEM's other forces on them then (n, 3) [N], copy")
+      .def_property_readonly("forces", [](const CoupledStepLoop& l) { return copy_rows(l.forces(), 3); },
+                             "the liquid's forces of the last step (n, 3) [N], copy")
+      .def_property_readonly("steps", &CoupledStepLoop::steps, "steps taken since arm()")
+      .def_property_readonly("substeps", &CoupledStepLoop::substeps, "liquid sub-steps in them")
+      .def_property_readonly("last_substeps", &CoupledStepLoop::last_substeps)
+      .def_property_readonly("last_dem_dt", &CoupledStepLoop::last_dem_dt)
+      .def_property_readonly("explicit_drag_min", &CoupledStepLoop::explicit_drag_min, "[s]")
+      .def_property_readonly("seconds", &CoupledStepLoop::seconds, "wall time inside the steps [s]")
+      .def_property_readonly("log_events",
+                             [](const CoupledStepLoop& l) {
+                               py::list out;
+                               for (const auto& e : l.log_events())
+                                 out.append(py::make_tuple(e.time, e.substeps, e.limit, e.dem_dt, e.bound));
+                               return out;
+                             },
+                             "[(time [s], substeps, limit [s], dem_dt [s], bound)] to log")
+      .def_property_readonly("error", &CoupledStepLoop::error)
+      .def_property_readonly("error_is_instability", &CoupledStepLoop::error_is_instability);
 }
 
 }  // namespace sphdem::coupling

@@ -138,9 +138,11 @@ CoupledStepReport CoupledStepper::step(const double* start, const double* start_
   coupling_->set_dem_time_step(dem_dt);
   double tau = dem_dt / n_sub, remaining = dem_dt;
   int taken = 1;
-  work_.assign(start, start + n * kRow);
-  sum_.assign(3 * n, 0.0);
-  step_forces_.resize(3 * n);
+  if (remaining > tau * (1 + 1e-9)) {  // more than one sub-step: the start rows move during them
+    work_.assign(start, start + n * kRow);
+    sum_.assign(3 * n, 0.0);
+    step_forces_.resize(3 * n);
+  }
   while (remaining > tau * (1 + 1e-9)) {
     begin_substep(tau);
     for (std::size_t k = 0; k < n; ++k)

@@ -82,6 +82,7 @@ class CoupledStepper {
 
   void add_turning_wall(const TurningWall& wall) { walls_.push_back(wall); }
   std::size_t turning_walls() const { return walls_.size(); }
+  const Simulation& simulation() const { return sim_; }
 
   // The spheres handed to the coupling at the last evaluation (indices into the step's rows).
   const std::vector<std::size_t>& selected() const { return selected_; }

@@ -114,7 +114,9 @@ class CoupledLiquid:
         self.reach_limited = bool(scene["coupling"].get("reach_update_steps"))  # the DEM's list may change
         self.list_changes_in_substeps = 0
         self.stepper = None  # the C++ per-step path, built by start() (_build_stepper)
+        self.step_loop = None  # the steps between Python visits (arm_step_loop), on the stepper
         self.cpp_steps = 0  # coupled steps it took
+        self.loop_steps = 0  # of them, taken by the step loop without entering Python
         self.selected = None
         self.dem_dt = float("nan")
         self.force_sum = None  # sum of tau_k F_k over the sub-steps of the DEM step under way [N s]
@@ -145,7 +147,7 @@ class CoupledLiquid:
         """The C++ per-step path (sphdem._core.CoupledStepper), when every driver's motion is one it can do
         (turning walls without dummy particles, or none); SPHDEM_PYTHON_STEP=1 keeps every step in Python
         (tests/test_coupled_step.py compares the two)."""
-        self.stepper = None
+        self.stepper = self.step_loop = None
         if os.environ.get("SPHDEM_PYTHON_STEP") == "1":
             return
         walls = [d.turning_walls(self.sim) for d in self.drivers]
@@ -160,6 +162,8 @@ class CoupledLiquid:
             stepper.add_turning_wall(index, w, arm, axes, pivot, axis, schedule.omega, schedule.ramp_time,
                                      schedule.start_time, schedule.stop_time, schedule.initial_angle, angle0)
         self.stepper = stepper
+        if os.environ.get("SPHDEM_STEP_LOOP") != "0":
+            self.step_loop = _core.CoupledStepLoop(stepper)
 
     def coupling_stats(self) -> dict:
         """The coupling's state in the bed at the last evaluation, per sphere within reach and per liquid
@@ -324,13 +328,14 @@ class CoupledLiquid:
         self.last_tau = remaining
         self._begin_substep(remaining)
 
-    def _log_substeps(self, n_sub: int, limit: float, dem_dt: float, bound: str) -> None:
+    def _log_substeps(self, n_sub: int, limit: float, dem_dt: float, bound: str, t: float | None = None) -> None:
         """Said when the sub-cycling starts, changes its bound or changes by more than 25 %, so the log
-        shows what holds the liquid back without a line per step."""
+        shows what holds the liquid back without a line per step (CoupledStepLoop queues the same lines,
+        with their time t [s])."""
         n_sub = max(1, n_sub)
         last_n, last_bound = self.logged_sub
         if bound != last_bound or not 0.8 * last_n <= n_sub <= 1.25 * last_n:
-            log(f"t = {self.sim.time:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
+            log(f"t = {self.sim.time if t is None else t:.4g} s: the liquid takes {n_sub} sub-step(s) per DEM step of {dem_dt:.3g} s "
                 f"(its step {limit:.3g} s, set by the {bound})")
             self.logged_sub = (n_sub, bound)
 
@@ -373,6 +378,7 @@ class CoupledLiquid:
     def step(self, bodies: np.ndarray, dem_dt: float, dem_forces: np.ndarray | None = None) -> np.ndarray:
         """One DEM step: begin() and finish(), or, when nothing is due in Python (a record, a snapshot, a
         driver's record), the same step in C++ (the stepper)."""
+        self.sync_step_loop()
         if self._fast_step_possible(bodies):
             return self._fast_step(bodies, dem_dt, dem_forces)
         self.begin(dem_dt)
@@ -384,12 +390,69 @@ class CoupledLiquid:
         n = len(bodies)
         if len(self.bodies) != n or len(getattr(self, "sphere_mass", ())) != n:
             return False  # (the Python path then hands no masses, as _set_spheres does)
-        t = self.sim.time
-        if t >= self.next_series * (1 - 1e-12):
+        return self.sim.time < self._python_due_at()
+
+    def _python_due_at(self) -> float:
+        """The liquid time [s] from which a step has something to do in Python: a series row, a snapshot,
+        a driver's record (each due once t >= its threshold)."""
+        due = self.next_series * (1 - 1e-12)
+        if self.snap_dt > 0 or self.result_file.n_snapshots == 0:
+            due = min(due, self.next_snap * (1 - 1e-12))
+        return min([due] + [d.record_threshold() for d in self.drivers])
+
+    def arm_step_loop(self, diagnostic_at: float = math.inf) -> bool:
+        """Lets the backend's adapter take the next steps in C++ (CoupledStepLoop, through `step_entry`)
+        until something is due in Python: a record (as _fast_step_possible), a step ending at or after
+        diagnostic_at [s] (the caller's own sample), the next progress line. Needs the C++ path and the
+        DEM's own forces on the spheres (LIGGGHTS hands them every step). Returns whether it is armed."""
+        loop = self.step_loop
+        if loop is None:
             return False
-        if (self.snap_dt > 0 or self.result_file.n_snapshots == 0) and t >= self.next_snap * (1 - 1e-12):
+        n = 0 if self.bodies is None else len(self.bodies)
+        forces = self.dem_forces
+        if (not n or len(getattr(self, "sphere_mass", ())) != n or forces is None or forces.shape != (n, 3)
+                or not self.sim.time < self._python_due_at()):
+            loop.disarm()
             return False
-        return not any(d.record_due(t) for d in self.drivers)
+        progress_in = self.last_progress + self.scene["output"]["progress_interval"] - wallclock.perf_counter()
+        loop.arm(self.bodies, forces, self.sphere_mass, self._python_due_at(), diagnostic_at, progress_in,
+                 *self.logged_sub)
+        return True
+
+    @property
+    def step_entry(self):
+        """The step loop's C entry (a capsule; coupling/include/sphdem/coupling/step_entry.h) while it is armed."""
+        return self.step_loop.entry if self.step_loop is not None and self.step_loop.armed else None
+
+    def sync_step_loop(self) -> None:
+        """Takes back what the step loop did since it was armed: the spheres' last state, the forces and the
+        counters, and writes the log lines it queued. Called on every Python visit before anything else."""
+        loop = self.step_loop
+        if loop is None or not loop.steps:
+            return
+        k = loop.steps
+        self.bodies, self.dem_forces, self.forces = loop.bodies, loop.other_forces, loop.forces
+        self.selected_by_stepper = True
+        self.dem_dt = loop.last_dem_dt
+        self.n_sub = loop.last_substeps
+        self.cpp_steps += k
+        self.loop_steps += k
+        self.substeps_total += loop.substeps
+        self.exchanged_total += k * len(self.bodies)
+        self.exchanges += k
+        self.explicit_drag_min = min(self.explicit_drag_min, loop.explicit_drag_min)
+        self.inside_s += loop.seconds
+        for t, n_sub, limit, dem_dt, bound in loop.log_events:
+            self._log_substeps(n_sub, limit, dem_dt, bound, t)
+        loop.mark_read()  # read once (a visit may sync twice)
+
+    def raise_step_loop_error(self) -> None:
+        """The step loop's failure, raised as the Python path raises it (the adapter calls this)."""
+        loop = self.step_loop
+        message = loop.error if loop is not None else "the step loop failed"
+        if loop is not None and loop.error_is_instability:
+            raise _core.InstabilityError(message)
+        raise RuntimeError(message)
 
     def _fast_step(self, bodies: np.ndarray, dem_dt: float, dem_forces: np.ndarray | None) -> np.ndarray:
         entered = wallclock.perf_counter()
@@ -419,6 +482,7 @@ class CoupledLiquid:
 
     def close(self, status: str, message: str, attrs: dict | None = None) -> float:
         """Final snapshot and frame, run status; returns the wall time of the coupled loop [s]."""
+        self.sync_step_loop()
         wall = self.wall_before + wallclock.perf_counter() - self.start_wall
         f = self.result_file
         f.snapshot(self.sim)
@@ -454,6 +518,7 @@ class CoupledLiquid:
                 # Python, or in the C++ stepper outside the engine's stages)
                 "glue_s": max(0.0, self.inside_s - engine - self.record_s),
                 "cpp_steps": self.cpp_steps,
+                "loop_steps": self.loop_steps,  # of cpp_steps, those taken without entering Python
                 # the DEM's step, the exchange and the waits for the other side: everything outside
                 "outside_liquid_s": max(0.0, segment_wall - self.inside_s),
                 "coupled_steps": self.exchanges, "liquid_steps": int(self.sim.step_count)}

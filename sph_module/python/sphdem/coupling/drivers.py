@@ -12,6 +12,8 @@ liquid imports no experiment.
 """
 from __future__ import annotations
 
+import math
+
 from sphdem.liquid.wall_motion import RotatingWalls
 
 
@@ -31,9 +33,14 @@ class Driver:
         """Record what is due at time t [s]; `force`: the final state of a completed run."""
 
     def record_due(self, t: float) -> bool:
-        """Whether record() has something to do at time t [s]. A driver that records without saying when
-        is always due (its coupled steps then take the Python path)."""
-        return type(self).record is not Driver.record
+        """Whether record() has something to do at time t [s]."""
+        return t >= self.record_threshold()
+
+    def record_threshold(self) -> float:
+        """The time [s] from which record() has something to do (record_due(t) is t >= it), for the coupled
+        steps taken without Python (CoupledStepLoop). A driver that records without saying when is always
+        due (-inf: its coupled steps then take the Python path)."""
+        return -math.inf if type(self).record is not Driver.record else math.inf
 
     def turning_walls(self, sim) -> list | None:
         """What move() does, for the C++ per-step path (sphdem.coupling.coupled_liquid, CoupledStepper):

@@ -58,6 +58,7 @@ def run_script(path: str, variables: dict, screen: str) -> int:
     for fix in liquid.LIQUIDS.values():
         if fix.liquid is None:  # it waited for the meshes of a run that never set up
             continue
+        fix.sync()
         stats = statistics(fix, wall, ranks)
         fix.liquid.close(status, message, {"dem_statistics": json.dumps(stats)})
         log(f"{fix.fix_id}: {stats['steps']} DEM steps on {ranks} rank(s), wall {wall:.1f} s: DEM "

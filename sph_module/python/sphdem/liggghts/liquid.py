@@ -9,6 +9,7 @@ scene's own walls), so the liquid is built at the first run's set-up, when the f
 each mesh then goes where LIGGGHTS moves it (sphdem.coupling.followed_walls)."""
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -98,9 +99,31 @@ class LiquidOfFix:
         self.liquid = CoupledLiquid(self.scene, self.out, "liggghts",
                                     drivers=scene_drivers(self.scene) + [self.followed])
 
+    @property
+    def step_entry(self):
+        """The C entry through which the fix takes the steps until Python is due (bind_liggghts.cpp reads it
+        after every exchange; None: every step comes here)."""
+        return self.liquid.step_entry if self.liquid is not None else None
+
+    def raise_step_loop_error(self) -> None:
+        self.liquid.raise_step_loop_error()
+
+    def sync(self) -> None:
+        """The liquid's state as the fix's C++ steps left it (before anything reads it)."""
+        if self.liquid is not None:
+            self.liquid.sync_step_loop()
+
     def exchange(self, rows: np.ndarray, advance: bool, dt: float, mesh_poses: np.ndarray) -> np.ndarray:
         """rows (n, 10): x y z vx vy vz radius and the DEM's own force on the atom this step [SI];
-        mesh_poses (k, 14): the meshes' poses at the end of this step (walls_to_liquid)."""
+        mesh_poses (k, 14): the meshes' poses at the end of this step (walls_to_liquid). Between two visits
+        here the fix takes the steps in C++ (step_entry), up to the next one with something to do in Python."""
+        self.sync()
+        forces = self._exchange(rows, advance, dt, mesh_poses)
+        if self.followed is None:
+            self.liquid.arm_step_loop(self.next_overlap if self.geo is not None else math.inf)
+        return forces
+
+    def _exchange(self, rows: np.ndarray, advance: bool, dt: float, mesh_poses: np.ndarray) -> np.ndarray:
         bodies, dem_forces = rows[:, :7], rows[:, 7:10]
         if self.followed is not None:
             self.followed.report(mesh_poses, self.liquid.sim.time + (dt if advance and self.started else 0.0))

@@ -117,8 +117,8 @@ class MixerFluidSide(Driver):
     def turning_walls(self, sim) -> list | None:
         return self.rotor.turning_walls(sim)
 
-    def record_due(self, t: float) -> bool:
-        return t >= self.next_frame * (1 - 1e-12) - 1e-15  # record()'s own test
+    def record_threshold(self) -> float:
+        return self.next_frame * (1 - 1e-12) - 1e-15  # record()'s own test
 
     def rows(self) -> dict:
         return {"mixer": self.group["time"].shape[0]}
