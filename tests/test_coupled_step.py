@@ -174,3 +174,24 @@ def test_the_step_loop_takes_the_steppers_steps_until_python_is_due(tmp_path):
     loop.arm(start, other, mass, math.inf, math.inf, 60.0, 1, "")
     code, _ = loop.step(np.hstack([start, other]), -dem_dt)
     assert code == -1 and not loop.armed and "dem_dt must be > 0" in loop.error and not loop.error_is_instability
+
+
+def test_a_liquid_that_goes_unstable_in_the_fix_step_loop_stops_the_run(tmp_path):
+    # The tiny mixer through LIGGGHTS with a speed limit the blades' stirring breaks (max_mach 0.004: 0.12 m/s
+    # at c0 = 30 m/s) between two visits of Python: the run stops as unstable with the engine's message,
+    # and the result keeps the last good state, as on the Python path.
+    bed = [f"mixer.packing_file={tmp_path / 'bed.npz'}"]
+    out = tmp_path / "unstable.h5"
+    rc = run_mixer(MIXER, out, overrides_from(TINY + bed + ["stability.max_mach=0.004", "output.series_interval=1"]),
+                   timeout_s=600, plots=False, dem="liggghts")
+    assert rc != 0
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "unstable", dict(f.attrs)
+        message = str(f.attrs["message"])
+        assert "exceeds max_mach" in message and "Last good state restored" in message, message
+        t = dict(f["timings"].attrs)
+        assert t["loop_steps"] > 0, t  # the steps before it were the loop's
+        last = f["snapshots"][sorted(f["snapshots"])[-1]]  # the liquid's final snapshot: the last good state
+        c0 = float(f["parameters"].attrs["sound_speed"])
+        assert np.max(np.linalg.norm(last["velocity"][()], axis=1)) <= 0.004 * c0
+        assert f"(t = {last.attrs['time']:.6g} s)" in message and last.attrs["step"] == t["liquid_steps"]

@@ -28,7 +28,9 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
     for (std::size_t i = 0; i < n; ++i) {
       if (!p.is_fluid(i)) continue;
       double rho_i = 0.0;
-      for (std::int64_t k = off[i]; k < off[i + 1]; ++k) {
+      // The liquid half list first (the partner gets its share too), then the boundary partners (this
+      // side only): two loops, so neither tests which part an entry is in.
+      for (std::int64_t k = off[i]; k < mid[i]; ++k) {
         const std::size_t j = std::size_t(idx[k]);
         double dx, dy, dz;
         domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
@@ -36,7 +38,16 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         double W, F;
         if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
         rho_i += m[j] * W;
-        if (k < mid[i]) rho[j] += m[i] * W;  // liquid half list: the partner gets its share too
+        rho[j] += m[i] * W;
+      }
+      for (std::int64_t k = mid[i]; k < off[i + 1]; ++k) {
+        const std::size_t j = std::size_t(idx[k]);
+        double dx, dy, dz;
+        domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        double W, F;
+        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
+        rho_i += m[j] * W;
       }
       rho[i] += rho_i;
     }

@@ -23,8 +23,38 @@ struct PairLoopInput {
   const double* p_over_rho2;
 };
 
-// The fused pair loop. Liquid-liquid pairs come from the half list and update both particles;
-// liquid-boundary pairs update the liquid particle only (boundaries move kinematically).
+// One pair's contribution within the support (F != 0): the acceleration factor g (the partner's mass left
+// out) along the separation and the velocity difference, and the pair's rate |u_ij . x_ij| / (r^2 + eta^2)
+// [1/s].
+struct PairTerm {
+  double gx, gy, gz, rate;
+};
+
+template <bool Periodic, bool Artificial>
+inline PairTerm pair_term(const PairLoopInput& in, double dx, double dy, double dz, double du, double dv, double dw,
+                          double F, double pri, double prj, double rho_sum, double nu, double alpha, double c0,
+                          double h, double eta2) {
+  if constexpr (Periodic) {
+    dx = in.domain.separation(0, dx);
+    dy = in.domain.separation(1, dy);
+    dz = in.domain.separation(2, dz);
+  }
+  const double r2 = dx * dx + dy * dy + dz * dz;
+  const double u_dot_x = du * dx + dv * dy + dw * dz;
+  // One division per pair: inv = 1/((r^2 + eta^2)(rho_i + rho_j)) gives both reciprocals.
+  const double r2_eta2 = r2 + eta2;
+  const double inv = 1.0 / (r2_eta2 * rho_sum);
+  const double inv_r2_eta2 = inv * rho_sum, inv_rho_sum = inv * r2_eta2;
+  const double rate = std::abs(u_dot_x) * inv_r2_eta2;
+  double along_x = pair_terms::pressure(pri, prj, F);
+  const double along_u = pair_terms::laminar_viscosity(nu, r2, F, inv_rho_sum, inv_r2_eta2);
+  if constexpr (Artificial)
+    along_x += pair_terms::artificial_viscosity(alpha, c0, h, u_dot_x, F, inv_rho_sum, inv_r2_eta2);
+  return {along_x * dx + along_u * du, along_x * dy + along_u * dv, along_x * dz + along_u * dw, rate};
+}
+
+// The pair loop. Liquid-liquid pairs come from the half list and update both particles; liquid-boundary
+// pairs update the liquid particle only (boundaries move kinematically), each in its own inner loop.
 template <bool Periodic, bool Artificial>
 void pair_loop(const PairLoopInput& in, ScatterBuffers& acc_scatter, ScatterBuffers& rate_scatter) {
   const ParticleArrays& p = in.p;
@@ -53,45 +83,33 @@ void pair_loop(const PairLoopInput& in, ScatterBuffers& acc_scatter, ScatterBuff
       const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
       const double ui = u[3 * i], vi = u[3 * i + 1], wi = u[3 * i + 2];
       const double mi = m[i], rhoi = rho[i], pri = pr[i];
-      for (std::int64_t k = off[i]; k < off[i + 1]; ++k) {
-        const double F = grad[k];
-        if (F == 0.0) continue;  // outside the support: in the list only because of the skin
+      // Artificial viscosity acts between liquid particles only: against the dummy walls it would add a
+      // spurious no-slip drag far stronger than the liquid's physical viscosity.
+      for (std::int64_t k = off[i]; k < mid[i]; ++k) {
+        if (grad[k] == 0.0) continue;  // outside the support: in the list only because of the skin
         const std::size_t j = std::size_t(idx[k]);
-        double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-        if constexpr (Periodic) {
-          dx = in.domain.separation(0, dx);
-          dy = in.domain.separation(1, dy);
-          dz = in.domain.separation(2, dz);
-        }
-        const double r2 = dx * dx + dy * dy + dz * dz;
-        const double du = ui - u[3 * j], dv = vi - u[3 * j + 1], dw = wi - u[3 * j + 2];
-        const double u_dot_x = du * dx + dv * dy + dw * dz;
-        // One division per pair: inv = 1/((r^2 + eta^2)(rho_i + rho_j)) gives both reciprocals.
-        const double r2_eta2 = r2 + eta2, rho_sum = rhoi + rho[j];
-        const double inv = 1.0 / (r2_eta2 * rho_sum);
-        const double inv_r2_eta2 = inv * rho_sum, inv_rho_sum = inv * r2_eta2;
-        const double rate_ij = std::abs(u_dot_x) * inv_r2_eta2;
-        rate_i = std::max(rate_i, rate_ij);
-
-        double along_x = pair_terms::pressure(pri, pr[j], F);
-        const double along_u = pair_terms::laminar_viscosity(nu, r2, F, inv_rho_sum, inv_r2_eta2);
-        const bool liquid_pair = k < mid[i];
-        // Artificial viscosity acts between liquid particles only: against the dummy walls it would
-        // add a spurious no-slip drag far stronger than the liquid's physical viscosity.
-        if constexpr (Artificial)
-          if (liquid_pair)
-            along_x += pair_terms::artificial_viscosity(alpha, c0, h, u_dot_x, F, inv_rho_sum, inv_r2_eta2);
-        const double gx = along_x * dx + along_u * du, gy = along_x * dy + along_u * dv,
-                     gz = along_x * dz + along_u * dw;
-        ax += m[j] * gx;
-        ay += m[j] * gy;
-        az += m[j] * gz;
-        if (liquid_pair) {  // the partner gets the opposite; a boundary particle moves kinematically
-          acc[3 * j] -= mi * gx;
-          acc[3 * j + 1] -= mi * gy;
-          acc[3 * j + 2] -= mi * gz;
-          rate[j] = std::max(rate[j], rate_ij);
-        }
+        const PairTerm g = pair_term<Periodic, Artificial>(
+            in, xi - x[3 * j], yi - x[3 * j + 1], zi - x[3 * j + 2], ui - u[3 * j], vi - u[3 * j + 1],
+            wi - u[3 * j + 2], grad[k], pri, pr[j], rhoi + rho[j], nu, alpha, c0, h, eta2);
+        rate_i = std::max(rate_i, g.rate);
+        ax += m[j] * g.gx;
+        ay += m[j] * g.gy;
+        az += m[j] * g.gz;
+        acc[3 * j] -= mi * g.gx;  // the partner gets the opposite
+        acc[3 * j + 1] -= mi * g.gy;
+        acc[3 * j + 2] -= mi * g.gz;
+        rate[j] = std::max(rate[j], g.rate);
+      }
+      for (std::int64_t k = mid[i]; k < off[i + 1]; ++k) {
+        if (grad[k] == 0.0) continue;
+        const std::size_t j = std::size_t(idx[k]);
+        const PairTerm g = pair_term<Periodic, false>(
+            in, xi - x[3 * j], yi - x[3 * j + 1], zi - x[3 * j + 2], ui - u[3 * j], vi - u[3 * j + 1],
+            wi - u[3 * j + 2], grad[k], pri, pr[j], rhoi + rho[j], nu, alpha, c0, h, eta2);
+        rate_i = std::max(rate_i, g.rate);
+        ax += m[j] * g.gx;
+        ay += m[j] * g.gy;
+        az += m[j] * g.gz;
       }
       acc[3 * i] += ax;
       acc[3 * i + 1] += ay;

@@ -21,12 +21,13 @@ inline double laminar_viscosity(double nu, double r2, double F, double inv_rho_s
 
 // Monaghan (1992) artificial viscosity for approaching pairs: a_i += m_j g x_ij.
 // Pi_ij = -alpha c0 mu_ij / rho_mean, mu_ij = h u_ij.x_ij / (r^2 + eta^2), rho_mean = (rho_i + rho_j)/2.
+// Zero for separating pairs (u_ij . x_ij >= 0); the sign test is a select, so pair loops do not branch on it.
 inline double artificial_viscosity(double alpha, double c0, double h, double u_dot_x, double F,
                                    double inv_rho_sum, double inv_r2_eta2) {
-  if (u_dot_x >= 0.0) return 0.0;
   const double mu = h * u_dot_x * inv_r2_eta2;
   const double pi_ij = -alpha * c0 * mu * 2.0 * inv_rho_sum;
-  return -pi_ij * F;
+  const double value = -pi_ij * F;
+  return u_dot_x < 0.0 ? value : 0.0;
 }
 
 }  // namespace sphdem::pair_terms
