@@ -30,7 +30,7 @@ struct RateInput {
   const double* u;  // liquid velocities (v(n+1) estimate); boundaries use their own velocity
 };
 
-template <bool Periodic, bool StoreValue, bool Diffusion>
+template <bool Periodic, bool Diffusion>
 void rate_pairs(const RateInput& in, ScatterBuffers& scatter, double* grad, double* value) {
   const ParticleArrays& p = in.p;
   const CubicSplineKernel kernel = in.fluid.kernel();
@@ -64,7 +64,7 @@ void rate_pairs(const RateInput& in, ScatterBuffers& scatter, double* grad, doub
         in.domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
         double W, F;
-        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
+        if (!cache_pair_kernel<true>(kernel, r2, support2, grad, value, k, W, F)) continue;
         const bool liquid_pair = k < mid[i];
         const double* uj = liquid_pair ? &u[3 * j] : &vb[3 * j];  // a wall moves with its own velocity
         const double u_dot_x = (ui - uj[0]) * dx + (vi - uj[1]) * dy + (wi - uj[2]) * dz;
@@ -93,24 +93,19 @@ void continuity_density_rate(const ParticleArrays& p, const NeighbourList& nl, c
                              const FluidModel& fluid, const DensitySettings& settings,
                              const std::array<double, 3>& body, const double* velocity_liquid, double* rate,
                              std::vector<double>& pair_gradient, ScatterBuffers& scatter,
-                             std::vector<double>* pair_value) {
+                             std::vector<double>& pair_value) {
   pair_gradient.resize(nl.indices().size());
-  if (pair_value) pair_value->resize(nl.indices().size());
+  pair_value.resize(nl.indices().size());
   std::fill(rate, rate + p.count, 0.0);
   scatter.prepare(rate, p.count, 0.0);
   const RateInput in{p, nl, domain, fluid, settings, body, velocity_liquid};
   const bool periodic = domain.any_periodic();
-  double* grad = pair_gradient.data();
-  double* value = pair_value ? pair_value->data() : nullptr;
   const bool diffusion = settings.diffusion > 0.0;
   // One instantiation per combination the engine uses; a branch inside the pair loop would cost more.
   using Fn = void (*)(const RateInput&, ScatterBuffers&, double*, double*);
-  static const Fn table[2][2][2] = {
-      {{rate_pairs<false, false, false>, rate_pairs<false, false, true>},
-       {rate_pairs<false, true, false>, rate_pairs<false, true, true>}},
-      {{rate_pairs<true, false, false>, rate_pairs<true, false, true>},
-       {rate_pairs<true, true, false>, rate_pairs<true, true, true>}}};
-  table[periodic][value != nullptr][diffusion](in, scatter, grad, value);
+  static const Fn table[2][2] = {{rate_pairs<false, false>, rate_pairs<false, true>},
+                                 {rate_pairs<true, false>, rate_pairs<true, true>}};
+  table[periodic][diffusion](in, scatter, pair_gradient.data(), pair_value.data());
   scatter.reduce_sum();
 }
 

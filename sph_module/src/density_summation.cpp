@@ -11,7 +11,7 @@ namespace sphdem {
 
 namespace {
 
-template <bool Periodic, bool StoreValue>
+template <bool Periodic>
 void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
                const CubicSplineKernel& kernel, ScatterBuffers& scatter, double* grad, double* value) {
   const double* x = p.position.data();
@@ -36,7 +36,7 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
         double W, F;
-        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
+        if (!cache_pair_kernel<true>(kernel, r2, support2, grad, value, k, W, F)) continue;
         rho_i += m[j] * W;
         rho[j] += m[i] * W;
       }
@@ -46,7 +46,7 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
         domain.pair_separation<Periodic>(x, i, j, dx, dy, dz);
         const double r2 = dx * dx + dy * dy + dz * dz;
         double W, F;
-        if (!cache_pair_kernel<StoreValue>(kernel, r2, support2, grad, value, k, W, F)) continue;
+        if (!cache_pair_kernel<true>(kernel, r2, support2, grad, value, k, W, F)) continue;
         rho_i += m[j] * W;
       }
       rho[i] += rho_i;
@@ -58,9 +58,9 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
 
 void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain& domain,
                  const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient,
-                 ScatterBuffers& scatter, std::vector<double>* pair_value) {
+                 ScatterBuffers& scatter, std::vector<double>& pair_value) {
   pair_gradient.resize(nl.indices().size());
-  if (pair_value) pair_value->resize(nl.indices().size());
+  pair_value.resize(nl.indices().size());
   const double w0 = kernel.value(0.0);
   const std::size_t n = p.count;
   // Liquid entries start from the self term; boundary entries are never written by the pair loop
@@ -69,14 +69,10 @@ void sum_density(const ParticleArrays& p, const NeighbourList& nl, const Domain&
   for (std::size_t i = 0; i < n; ++i)
     if (p.is_fluid(i)) density[i] = p.mass[i] * w0;
   scatter.prepare(density, n, 0.0);
-  const bool periodic = domain.any_periodic();
-  double* value = pair_value ? pair_value->data() : nullptr;
-  if (periodic)
-    value ? sum_pairs<true, true>(p, nl, domain, kernel, scatter, pair_gradient.data(), value)
-          : sum_pairs<true, false>(p, nl, domain, kernel, scatter, pair_gradient.data(), value);
+  if (domain.any_periodic())
+    sum_pairs<true>(p, nl, domain, kernel, scatter, pair_gradient.data(), pair_value.data());
   else
-    value ? sum_pairs<false, true>(p, nl, domain, kernel, scatter, pair_gradient.data(), value)
-          : sum_pairs<false, false>(p, nl, domain, kernel, scatter, pair_gradient.data(), value);
+    sum_pairs<false>(p, nl, domain, kernel, scatter, pair_gradient.data(), pair_value.data());
   scatter.reduce_sum();
 }
 

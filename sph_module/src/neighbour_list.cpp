@@ -108,33 +108,10 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
     for (std::size_t i = 0; i < n; ++i) cell_particles[fill[particle_cell[i]]++] = std::int32_t(i);
   }
 
-  // Liquid particles per cell: a boundary particle with no liquid in its 27 cells has an empty list,
-  // and most wall particles are like that, so they skip the stencil scan altogether.
-  std::vector<std::int32_t> liquid_in_cell(n_cells, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    if (p.is_fluid(i)) ++liquid_in_cell[particle_cell[i]];
-  auto liquid_near = [&](std::size_t i) {
-    const int ci[3] = {cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2)};
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dxc = -1; dxc <= 1; ++dxc) {
-          int c3[3] = {ci[0] + dxc, ci[1] + dy, ci[2] + dz};
-          bool inside = true;
-          for (int a = 0; a < 3; ++a) {
-            if (domain.periodic[a]) c3[a] = int(cell_grid::wrap(c3[a], cells[a]));
-            else if (c3[a] < 0 || c3[a] >= cells[a]) inside = false;
-          }
-          if (inside && liquid_in_cell[cell_grid::flat_index(c3[0], c3[1], c3[2], cells)] > 0) return true;
-        }
-    return false;
-  };
-
   const double cutoff2 = cutoff_ * cutoff_;
-  // Visits every partner of i within the cutoff that can act on it: all particles for liquid i,
-  // liquid ones for boundary i (boundary-boundary pairs never act).
+  // Visits every particle within the cutoff of liquid particle i.
   auto for_each_neighbour = [&](std::size_t i, auto&& visit) {
     const int ci[3] = {cell_coord(i, 0), cell_coord(i, 1), cell_coord(i, 2)};
-    const bool i_is_boundary = !p.is_fluid(i);
     int lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
       lo[a] = ci[a] - 1;
@@ -152,7 +129,6 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
           for (std::int64_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
             const std::int32_t j = cell_particles[k];
             if (std::size_t(j) == i) continue;
-            if (i_is_boundary && !p.is_fluid(j)) continue;
             double d2 = 0;
             for (int a = 0; a < 3; ++a) {
               const double d = domain.separation(a, x[3 * i + a] - x[3 * j + a]);
@@ -188,8 +164,6 @@ void NeighbourList::build(const ParticleArrays& p, const Domain& domain) {
         half_count[i] = std::int64_t(out.size() - before);
         out.insert(out.end(), walls.begin(), walls.end());
         ++liquid_count;
-      } else if (liquid_near(i)) {
-        for_each_neighbour(i, [&](std::int32_t j) { out.push_back(j); });
       }
       offsets_[i + 1] = std::int64_t(out.size() - before);
     }

@@ -125,14 +125,12 @@ void Simulation::compute_rates() {
   for (int a = 0; a < 3; ++a) body[a] = c.gravity[a] + c.body_force[a];
   {
     StageTimer t(stage_seconds_, "density");
-    const bool need_value = c.shifting.enabled && c.shifting.clustering_weight > 0.0;
     if (c.density.continuity())  // the density is state; here only its rate
       continuity_density_rate(p, neighbours_, c.domain, fluid, c.density, body, viscous_velocity_.data(),
-                              density_rate_.data(), pair_gradient_, density_scatter_,
-                              need_value ? &pair_value_ : nullptr);
+                              density_rate_.data(), pair_gradient_, density_scatter_, pair_value_);
     else
       sum_density(p, neighbours_, c.domain, fluid.kernel(), p.density.data(), pair_gradient_, density_scatter_,
-                  need_value ? &pair_value_ : nullptr);
+                  pair_value_);
   }
   {
     StageTimer t(stage_seconds_, "external");
@@ -149,7 +147,8 @@ void Simulation::compute_rates() {
 
   {
     StageTimer t(stage_seconds_, "boundary");
-    update_boundary_particles(p, neighbours_, c.domain, fluid, body, viscous_velocity_.data());
+    update_boundary_particles(p, neighbours_, c.domain, fluid, body, pair_value_.data(), viscous_velocity_.data(),
+                              boundary_work_);
   }
 
   std::fill(p.acceleration.begin(), p.acceleration.end(), 0.0);

@@ -77,7 +77,7 @@ static void pair_terms_are_antisymmetric() {
 
 static void neighbour_list_matches_brute_force() {
   // Liquid and boundary particles mixed; periodic on two axes. The stored lists (liquid half list,
-  // liquid->boundary, boundary->liquid) must reproduce every interacting pair exactly once.
+  // liquid->boundary; boundary particles own none) must reproduce every interacting pair exactly once.
   std::mt19937 rng(12345);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const std::size_t n = 600;
@@ -100,8 +100,10 @@ static void neighbour_list_matches_brute_force() {
         duplicates += listed[i][j] || listed[j][i];
         listed[i][j] = listed[j][i] = 1;
       } else {
-        duplicates += listed[i][j];
-        listed[i][j] = 1;
+        CHECK(p.is_fluid(i) && k >= nl.boundary_begin()[i], "pair (%zu, %zu) not in a liquid particle's boundary part",
+              i, j);
+        duplicates += listed[i][j] || listed[j][i];
+        listed[i][j] = listed[j][i] = 1;
       }
     }
   long mismatches = 0, pairs = 0;

@@ -45,12 +45,12 @@ struct DensitySettings {
 // densities and velocities: liquid particles move with `velocity_liquid` (the estimate of v(n+1) the
 // viscous terms see), boundary particles with their own prescribed velocity. `body` [m/s^2]: the body
 // force per unit mass that sets the hydrostatic gradient. Also stores, per neighbour-list entry, F =
-// (dW/dr)/r (0 outside the support) and, with `pair_value`, W, exactly as sum_density() does, so the
-// passes that follow need no second square root.
+// (dW/dr)/r (0 outside the support) and W, exactly as sum_density() does, so the passes that follow need
+// no second square root.
 void continuity_density_rate(const ParticleArrays& particles, const NeighbourList& neighbours, const Domain& domain,
                              const FluidModel& fluid, const DensitySettings& settings,
                              const std::array<double, 3>& body, const double* velocity_liquid, double* rate,
                              std::vector<double>& pair_gradient, ScatterBuffers& scatter,
-                             std::vector<double>* pair_value = nullptr);
+                             std::vector<double>& pair_value);
 
 }  // namespace sphdem

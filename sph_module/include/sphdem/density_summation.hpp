@@ -15,9 +15,10 @@ namespace sphdem {
 // Writes density[i] for liquid particles; boundary entries are left alone. Also stores, per neighbour
 // list entry of a liquid particle, F = (dW/dr)/r (0 outside the support), so the force pass that
 // follows at the same positions needs no second square root.
-// With `pair_value` it also stores W per entry (particle shifting's clustering weight needs it).
+// It also stores W per entry (0 outside the support), which the dummy particles' extrapolation and
+// particle shifting's clustering weight read.
 void sum_density(const ParticleArrays& particles, const NeighbourList& neighbours, const Domain& domain,
                  const CubicSplineKernel& kernel, double* density, std::vector<double>& pair_gradient,
-                 ScatterBuffers& scatter, std::vector<double>* pair_value = nullptr);
+                 ScatterBuffers& scatter, std::vector<double>& pair_value);
 
 }  // namespace sphdem

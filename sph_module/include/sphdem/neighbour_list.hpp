@@ -3,8 +3,8 @@
 //
 // Each liquid particle i owns two slices: liquid partners j > i (a half list: every liquid pair is
 // stored once and both sides are updated from it, Newton's third law), then its boundary partners.
-// Each boundary particle owns the list of its liquid partners (for the pressure extrapolation).
-// Boundary-boundary pairs never act and are not stored.
+// Boundary particles own no entries: every liquid-boundary pair is in its liquid particle's list, and
+// the pressure extrapolation scatters from there (dummy_boundary.cpp). Boundary-boundary pairs never act.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -27,8 +27,9 @@ class NeighbourList {
   // this order keeps neighbours close in memory for the pair loops and the next build.
   std::vector<std::int32_t> spatial_order(const ParticleArrays& particles, const Domain& domain) const;
 
-  // Entries of particle i are indices[offsets[i] .. offsets[i+1]); for a liquid particle the liquid
-  // half-list part is [offsets[i], boundary_begin[i]) and its boundary part [boundary_begin[i], offsets[i+1]).
+  // Entries of particle i are indices[offsets[i] .. offsets[i+1]) (none for a boundary particle); the
+  // liquid half-list part is [offsets[i], boundary_begin[i]) and the boundary part [boundary_begin[i],
+  // offsets[i+1]).
   const std::vector<std::int64_t>& offsets() const { return offsets_; }
   const std::vector<std::int64_t>& boundary_begin() const { return boundary_begin_; }
   const std::vector<std::int32_t>& indices() const { return indices_; }

@@ -11,6 +11,7 @@
 
 #include "sphdem/density_continuity.hpp"
 #include "sphdem/domain.hpp"
+#include "sphdem/dummy_boundary.hpp"
 #include "sphdem/external_term.hpp"
 #include "sphdem/fluid_forces.hpp"
 #include "sphdem/scatter_buffers.hpp"
@@ -128,7 +129,8 @@ class Simulation {
   std::vector<double> drag_rate_, drag_target_;
   PairForceWorkspace pair_workspace_;
   std::vector<double> pair_gradient_;    // (dW/dr)/r per neighbour-list entry, this step
-  std::vector<double> pair_value_;       // W per entry (only with shifting's clustering weight)
+  std::vector<double> pair_value_;       // W per entry (the dummies' extrapolation, shifting's clustering weight)
+  BoundaryWorkspace boundary_work_;
   std::vector<double> viscous_velocity_;  // velocity shown to viscous terms (estimate of v(n+1))
   ShiftingSums shifting_sums_;           // grad C and div r at the current positions (shifting on)
   std::vector<double> shift_;            // this drift's shift per particle [m]
