@@ -112,7 +112,7 @@ def test_the_cpp_step_gives_the_python_steps_numbers(paired_runs, case):
 def test_the_step_loop_takes_the_steppers_steps_until_python_is_due(tmp_path):
     # Two copies of the paddle scene with three spheres in its liquid: one stepped by the stepper, as
     # CoupledLiquid._fast_step does, one by the step loop through the entry the LIGGGHTS fix calls. Same
-    # forces bit for bit; the loop hands a step back (0) once Python is due and fails with the message (-1).
+    # forces; the loop hands a step back (0) once Python is due and fails with the message (-1).
     from sphdem import scene as scene_mod
     from sphdem.coupling.drivers import SceneWallMotion
     from sphdem.coupling.setup import make_coupling
@@ -153,11 +153,14 @@ def test_the_step_loop_takes_the_steppers_steps_until_python_is_due(tmp_path):
             break
         assert code == 1
         forces, _ = steppers[0].step(start, other, end, other, mass, dem_dt)
-        assert np.array_equal(forces, loop_forces)
+        # Bit for bit on one thread; with two, each liquid's pair sums are added in a run-dependent order,
+        # which moves the forces by round-off, 1e-16 relative per step (a stale start state or wrong other forces
+        # would move them at O(1)).
+        np.testing.assert_allclose(loop_forces, forces, rtol=1e-12, atol=0)
         assert np.max(np.abs(forces)) > 0
-        start, taken = end, taken + 1
+        start, taken, taken_forces = end, taken + 1, loop_forces
     assert taken == 10 and loop.steps == 10  # the step from t = 10 dt is Python's
-    assert np.array_equal(loop.bodies, start) and np.array_equal(loop.forces, forces)
+    assert np.array_equal(loop.bodies, start) and np.array_equal(loop.forces, taken_forces)
     # The sub-step lines CoupledLiquid writes: the first step's, then one each time the bound changed.
     events = loop.log_events
     assert events and events[0][0] == pytest.approx(dem_dt) and all(e[1] >= 1 and e[3] == dem_dt for e in events)
