@@ -29,7 +29,8 @@ void sum_pairs(const ParticleArrays& p, const NeighbourList& nl, const Domain& d
       if (!p.is_fluid(i)) continue;
       double rho_i = 0.0;
       // The liquid half list first (the partner gets its share too), then the boundary partners (this
-      // side only): two loops, so neither tests which part an entry is in.
+      // side only): two loops, so neither tests which part an entry is in. (Their shared lines stay written
+      // out, as in fluid_forces.cpp, where the same body as a lambda measured 10 % slower.)
       for (std::int64_t k = off[i]; k < mid[i]; ++k) {
         const std::size_t j = std::size_t(idx[k]);
         double dx, dy, dz;

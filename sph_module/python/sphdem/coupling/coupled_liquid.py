@@ -410,13 +410,13 @@ class CoupledLiquid:
             return False
         n = 0 if self.bodies is None else len(self.bodies)
         forces = self.dem_forces
+        due = self._python_due_at()
         if (not n or len(getattr(self, "sphere_mass", ())) != n or forces is None or forces.shape != (n, 3)
-                or not self.sim.time < self._python_due_at()):
+                or not self.sim.time < due):
             loop.disarm()
             return False
         progress_in = self.last_progress + self.scene["output"]["progress_interval"] - wallclock.perf_counter()
-        loop.arm(self.bodies, forces, self.sphere_mass, self._python_due_at(), diagnostic_at, progress_in,
-                 *self.logged_sub)
+        loop.arm(self.bodies, forces, self.sphere_mass, due, diagnostic_at, progress_in, *self.logged_sub)
         return True
 
     @property
