@@ -59,7 +59,10 @@ def test_a_killed_side_is_named_and_the_results_are_closed(tmp_path, side, expec
     out = tmp_path / "s.h5"
     err_path = tmp_path / "stderr"
     with open(err_path, "w") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "sphdem", "coupled", str(SCENE), "--out", str(out)],
+        # time.end 50 s: the kill below comes 5 s after YADE starts, and the scene's own 5 s can be over by
+        # then on a fast machine (a CI run found it completed before the kill).
+        proc = subprocess.Popen([sys.executable, "-m", "sphdem", "coupled", str(SCENE), "--out", str(out),
+                                 "--set", "time.end=50"],
                                 stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
